@@ -5,7 +5,8 @@
 
 fin_plant:
   ros__parameters:
-    substeps: 10                 # physics dt = step_period / substeps = 1 ms
+    state_period: 0.01           # one FinState per 10 ms (ten per tick), what the drive sees
+    substeps: 10                 # physics dt = state_period / substeps = 1 ms
     use_vehicle_speed: true
 
 fin_drive:
@@ -22,10 +23,11 @@ fin_drive:
       command_timeout: 0.5
     controller:
       # resonance search range [Hz]; the baseline resonates at 2.8 Hz. The controller needs at
-      # least 8 samples per period at the top of the band: 100 Hz ticks allow up to 12.5 Hz.
-      # fin_sim replaces this band with f/3 .. 2.5 f around the chosen design's nominal
-      # resonance (and shortens the tick when needed, e.g. for the 22 Hz Stethojulis fin);
-      # with ros2 launch and another design, set the band (and step_period) yourself.
+      # least 8 FinState samples per period at the top of the band: 100 Hz samples
+      # (fin_plant state_period 0.01) allow up to 12.5 Hz. fin_sim replaces this band with
+      # f/3 .. 2.5 f around the chosen design's nominal resonance (and shortens state_period
+      # when needed, e.g. for the 22 Hz Stethojulis fin); with ros2 launch and another design,
+      # set the band (and state_period) yourself.
       frequency_min: 0.5
       frequency_max: 10.0
       sweep_duration: 10.0
@@ -37,5 +39,9 @@ vehicle_dynamics:
 
 sim_clock:
   ros__parameters:
-    step_period: 0.01
+    # The tick: the nodes exchange commands, waveforms, wrenches and odometry every 100 ms
+    # (10 Hz, the control and coupling rate); the physics runs at 1 ms inside fin_plant and the
+    # fin is sampled every 10 ms whatever the tick. A shorter tick costs wall time in lockstep
+    # (README, "Speed": 0.01 / 0.05 / 0.1 s compared, same lock and thrust within 0.4 %).
+    step_period: 0.1
     mission_turn_ratio: 0.5

@@ -214,7 +214,8 @@ def flatten(params: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
 # --------------------------------------------------------------------------------------------
 
 COMMON = (
-    ParamSpec("step_period", 0.01, "lockstep tick period of the simulated clock [s]",
+    ParamSpec("step_period", 0.1, "tick period of the simulated clock [s]: the period at which "
+              "the nodes exchange commands, waveforms, wrenches and odometry",
               minimum=1e-4, maximum=1.0, read_only=True),
     ParamSpec("lockstep", True,
               "wait for every input of the previous tick before stepping (deterministic); "
@@ -227,7 +228,12 @@ FIN_PLANT = COMMON + (
     ParamSpec("design", "baseline",
               "fin design: baseline, gomphosus_varius, scarus_frenatus, stethojulis_trilineata or "
               "a YAML path", read_only=True),
-    ParamSpec("substeps", 10, "physics steps per clock tick (physics dt = step_period/substeps)",
+    ParamSpec("state_period", 0.01,
+              "FinState sample period [s]: one FinState per sample, published in a burst at each "
+              "tick (step_period must be a whole multiple); the drive's controller sees the fin "
+              "at this rate", minimum=1e-4, maximum=1.0, read_only=True),
+    ParamSpec("substeps", 10,
+              "physics steps per FinState sample (physics dt = state_period/substeps)",
               minimum=1, maximum=1000, read_only=True),
     ParamSpec("youngs_modulus", 0.0,
               "IPMC Young's modulus override [Pa]; 0 = the design's value (settable at run time)",
@@ -312,7 +318,7 @@ VEHICLE = COMMON + (
 )
 
 SIM_CLOCK = (
-    ParamSpec("step_period", 0.01, "tick period [s]", minimum=1e-4, maximum=1.0, read_only=True),
+    ParamSpec("step_period", 0.1, "tick period [s]", minimum=1e-4, maximum=1.0, read_only=True),
     ParamSpec("real_time_factor", 1.0,
               "simulated seconds per wall second; 0 = lockstep, as fast as possible",
               minimum=0.0, maximum=1000.0, read_only=True),

@@ -1,7 +1,8 @@
 """Launch the whole fin-vehicle graph: two fin plants, two drives, the vehicle and the clock.
 
     ros2 launch ipmc_fin_ros fin_sim.launch.py [design:=baseline] [real_time_factor:=1.0]
-        [duration:=0.0] [mission:=cruise] [mission_amplitude:=0.0698] [params_file:=FILE]
+        [duration:=0.0] [mission:=cruise] [mission_amplitude:=0.0698] [step_period:=0.1]
+        [params_file:=FILE]
 
 The same processes ``fin_sim`` starts (``fin_sim`` adds discovery waiting, progress, recording and
 the summary). With ``duration:=N`` the launch ends when the clock has run N simulated seconds.
@@ -34,7 +35,7 @@ def _nodes(context, *args, **kwargs):
     mission = LaunchConfiguration("mission").perform(context)
     lockstep = rtf == 0.0
     design = LaunchConfiguration("design").perform(context)
-    step = 0.01
+    step = float(LaunchConfiguration("step_period").perform(context))
     stepped = []
     out = []
     for side in SIDES:
@@ -74,6 +75,9 @@ def generate_launch_description():
                               description="fin design name or YAML path"),
         DeclareLaunchArgument("real_time_factor", default_value="1.0",
                               description="simulated s per wall s; 0 = lockstep"),
+        DeclareLaunchArgument("step_period", default_value="0.1",
+                              description="clock tick, the nodes' exchange period [s] (a whole "
+                                          "multiple of fin_plant's state_period, 0.01)"),
         DeclareLaunchArgument("duration", default_value="0.0",
                               description="simulated seconds, 0 = forever"),
         DeclareLaunchArgument("mission", default_value="cruise",

@@ -267,7 +267,8 @@ class Monitor(Node):
         out["clock"] = {"step_overruns": num("step_overruns"),
                         "lateness_p50_ms": num("lateness_p50_ms"),
                         "lateness_p99_ms": num("lateness_p99_ms"),
-                        "real_time_factor_achieved": num("real_time_factor_achieved")}
+                        "real_time_factor_achieved": num("real_time_factor_achieved"),
+                        "ticks": num("ticks")}
         for ev in out["events"]:
             for k, v in list(ev.items()):
                 if isinstance(v, float) and math.isnan(v):

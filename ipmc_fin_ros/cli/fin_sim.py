@@ -78,7 +78,9 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--frequency", type=float, default=0.0,
                     help="drive frequency [Hz]; 0 = find and track resonance (default)")
     ap.add_argument("--step", type=float, default=None,
-                    help="clock tick [s] (default from the parameter files, 0.01)")
+                    help="clock tick, the nodes' exchange period [s] (default from the "
+                         "parameter files, 0.1); FinState samples stay at the plant's "
+                         "state_period (0.01 s)")
     ap.add_argument("--event", action="append", default=[], metavar="T:NODE:PARAM=VALUE",
                     help="set a node parameter at simulated time T, e.g. "
                          "30:/fin/left/fin_plant:youngs_modulus=2.4e8 (repeatable)")
@@ -108,36 +110,42 @@ def _predicted(design_name: str, voltage_limit: float) -> dict[str, float]:
             "tip_deflection_m": float(tip)}
 
 
-def _band_tmp(args: argparse.Namespace, f_res: float, drive: Any, step: float
-              ) -> tuple[str | None, float]:
+def _band_tmp(args: argparse.Namespace, f_res: float, drive: Any, plant: Any, step: float
+              ) -> str | None:
     """Write a parameter file with the drive's search band around ``f_res`` (see ``run``)."""
     import yaml
 
     from ipmc_fin_ros.params import load_ros_params_file
 
+    user_period = False
     for f in args.params:
         for sec in load_ros_params_file(f).values():
             if any(k in sec for k in ("controller.frequency_min", "controller.frequency_max")):
-                return None, step
+                return None
+            user_period = user_period or "state_period" in sec
     fmax_lim = float(drive.params["limits.max_frequency"])
     fmin_lim = float(drive.params["limits.min_frequency"])
     lo = max(fmin_lim, f_res / 3.0)
     hi = min(fmax_lim, 2.5 * f_res)
-    # the controller needs >= 8 samples per period at the top of its band: with a --step given,
-    # the band is cut to fit; otherwise the step is made short enough for the band
-    if args.step is not None:
-        hi = min(hi, 1.0 / (8.0 * step))
+    # the controller needs >= 8 FinState samples per period at the top of its band: with a
+    # state_period from the user's files the band is cut to fit; otherwise the sample period is
+    # made short enough for the band (a whole fraction of the tick)
+    period = float(plant.params["state_period"])
+    if user_period:
+        hi = min(hi, 1.0 / (8.0 * period))
     else:
-        step = min(step, 1.0 / (8.0 * hi))
-        step = 1e-3 * math.floor(step * 1e3) if step >= 1e-3 else step
+        period = min(period, 1.0 / (8.0 * hi))
+        period = step / max(1, math.ceil(step / period - 1e-9))
     if hi <= lo:
-        raise ConfigError("--step", f"{step:g} s is too long for a fin resonating near "
-                                    f"{f_res:.3g} Hz (needs <= {1.0 / (8.0 * 1.2 * f_res):.3g} s)")
+        raise ConfigError("state_period", f"{period:g} s is too long for a fin resonating near "
+                                          f"{f_res:.3g} Hz (needs <= "
+                                          f"{1.0 / (8.0 * 1.2 * f_res):.3g} s)")
     path = tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False, prefix="fin_band_")
     yaml.safe_dump({"fin_drive": {"ros__parameters": {"controller.frequency_min": lo,
-                                                      "controller.frequency_max": hi}}}, path)
+                                                      "controller.frequency_max": hi}},
+                    "fin_plant": {"ros__parameters": {"state_period": period}}}, path)
     path.close()
-    return path.name, step
+    return path.name
 
 
 def _die_with_parent() -> None:
@@ -219,10 +227,9 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     # The drive's resonance search band, as a user who knows roughly what fin they built would
     # set it: a factor 3 below to 2.5 above the nominal design's resonance (the drive still finds
     # the resonance from the measured response). Only where no parameter file sets the band.
-    band_file, band_step = _band_tmp(args, pred["resonance_hz"], drive, step)
+    plant = next(p for p in procs if p.executable == "fin_plant")
+    band_file = _band_tmp(args, pred["resonance_hz"], drive, plant, step)
     extra = [band_file] if band_file else []
-    if band_file and args.step is None:
-        step = band_step
     procs = build_graph(design=args.design, duration=args.duration, real_time_factor=args.rtf,
                         step_period=step, mission=args.mission, mission_amplitude=amplitude,
                         mission_frequency=args.frequency,
@@ -239,6 +246,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
 
     rclpy.init(args=["--ros-args"], signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     from ipmc_fin_ros.cli._monitor import Monitor
+    from ipmc_fin_ros.nodes.common import make_executor
 
     monitor = Monitor(SIDES, events)
     children: list[tuple[str, subprocess.Popen[bytes], Any]] = []
@@ -277,8 +285,17 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         announced = False
         last_ready = 0.0
         last_progress = 0.0
+        last_house = 0.0
+        # the EventsExecutor: the monitor takes every state, status and odometry message of the
+        # run, and rclpy's default executor costs several times more CPU per callback (on two
+        # cores that CPU is taken from the nodes)
+        executor = make_executor()
+        executor.add_node(monitor)
         while stop["sig"] is None:
-            rclpy.spin_once(monitor, timeout_sec=0.05)
+            executor.spin_once(timeout_sec=0.05)
+            if time.monotonic() - last_house < 0.02:
+                continue              # one event per spin_once: look after the rest at 50 Hz
+            last_house = time.monotonic()
             for label, p, _log in children:
                 if p.poll() is not None and label != "/sim_clock":
                     raise RuntimeError(f"{label} exited with code {p.returncode}; log: "
@@ -312,7 +329,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         # let the last messages arrive, then summarise
         end = time.monotonic() + 0.5
         while time.monotonic() < end:
-            rclpy.spin_once(monitor, timeout_sec=0.05)
+            executor.spin_once(timeout_sec=0.05)
         summary = monitor.summary()
         summary["design"] = args.design
         summary["mission"] = args.mission

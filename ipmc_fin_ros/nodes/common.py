@@ -287,14 +287,16 @@ class SteppedNode(SchemaChecked, Node):
 
     # -- wiring -------------------------------------------------------------------------------
     def add_input(self, msg_type: Any, topic: str, *, required: bool = True,
-                  qos: QoSProfile | None = None) -> None:
+                  batch: bool = False, qos: QoSProfile | None = None) -> None:
         """Subscribe to ``topic`` as a stamped input of the step (``msg.header.stamp``).
 
-        The default QoS is ``DATA_QOS`` in lockstep and ``REALTIME_INPUT_QOS`` in real time.
+        With ``batch`` the step gets the list of every message since the previous step (a
+        stream published several times per tick, see :mod:`ipmc_fin_ros.sim.lockstep`). The
+        default QoS is ``DATA_QOS`` in lockstep and ``REALTIME_INPUT_QOS`` in real time.
         """
         if qos is None:
             qos = DATA_QOS if self.lockstep else REALTIME_INPUT_QOS
-        channel = InputChannel(topic, required=required)
+        channel = InputChannel(topic, required=required, batch=batch)
         self._channels.append(channel)
 
         def cb(msg: Any, _topic: str = topic) -> None:
@@ -445,7 +447,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None,
         if prof_dir:
             import cProfile
 
-            prof = cProfile.Profile()
+            prof = cProfile.Profile(time.process_time)   # CPU time: the graph shares 2 cores
             prof.enable()
         while rclpy.ok() and stop["sig"] is None:
             executor.spin_once(timeout_sec=0.05)

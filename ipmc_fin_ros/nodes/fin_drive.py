@@ -1,7 +1,8 @@
 """``fin_drive``: the drive-voltage controller of one fin, a lifecycle (managed) node.
 
 Namespaced ``/fin/<side>``. It reads the fin's measured response (``state``,
-``ipmc_fin_msgs/FinState``: the drive voltage and flapping angle actually present), finds and
+``ipmc_fin_msgs/FinState``: the drive voltage and flapping angle actually present; every sample
+since the previous tick is fed to the controller, in stamp order), finds and
 tracks the resonance and sets the voltage amplitude for the commanded flapping amplitude
 (``command``, ``ipmc_fin_msgs/FinCommand``), and writes the waveform to the amplifier through the
 driver interface: the simulated amplifier (publishes ``drive``, ``ipmc_fin_msgs/DriveWaveform``, to
@@ -87,7 +88,8 @@ class FinDrive(LifecycleSteppedNode):
         # an e-stop latched while there is no DriveCore (unconfigured, after cleanup)
         self.estop_pending: str | None = None
 
-        self.add_input(FinState, "state")
+        # every FinState sample since the last tick (the plant publishes several per tick)
+        self.add_input(FinState, "state", batch=True)
         if self.p["command_lockstep"] and self.lockstep:
             self.add_input(FinCommand, "command")       # the mission's, from sim_clock
             self._cmd_sub = self._subs["command"]
@@ -288,8 +290,7 @@ class FinDrive(LifecycleSteppedNode):
             if self.cmd_pub_count > 0 and n_pub == 0:
                 core.peer_lost("command publisher gone")
             self.cmd_pub_count = n_pub
-            st = inputs.get("state")
-            if st is not None:
+            for st in inputs.get("state") or ():
                 t_ns = stamp_to_ns(st.header.stamp)
                 if self.last_meas_ns is None or t_ns > self.last_meas_ns:
                     self.last_meas_ns = t_ns

@@ -2,12 +2,18 @@
 
 Steps the physics core's time-domain model (:class:`ipmc_fin_ros.physics.FinSimulator`) under the
 drive waveform the amplifier applies (``drive``, ``ipmc_fin_msgs/DriveWaveform``) and the vehicle's
-forward speed (``/vehicle/odom``), ``substeps`` physics steps per clock tick, and publishes
+forward speed (``/vehicle/odom``), and publishes
 
-* ``state`` (``ipmc_fin_msgs/FinState``): the instantaneous drive voltage, tip deflection, flapping
-  angle, thrust... at the tick, plus the thrust averaged over the tick;
-* ``wrench`` (``geometry_msgs/WrenchStamped``, frame ``fin_<side>_link``): the hydrodynamic force
-  averaged over the tick and its moment about the fin root.
+* ``state`` (``ipmc_fin_msgs/FinState``), one per ``state_period`` (default 10 ms, i.e. ten per
+  100 ms tick, published together at the tick, each stamped with its own sample time): the
+  instantaneous drive voltage, tip deflection, flapping angle, thrust... at that instant, plus the
+  thrust averaged over the sample period;
+* ``wrench`` (``geometry_msgs/WrenchStamped``, frame ``fin_<side>_link``), one per tick: the
+  hydrodynamic force averaged over the tick and its moment about the fin root.
+
+The physics runs ``substeps`` steps per sample (1 ms by default). The tick (``step_period``) is
+the exchange period of the graph; the fin's signals are sampled at ``state_period`` whatever the
+tick, so the drive sees the fin at the same rate with a short or a long tick.
 
 ``youngs_modulus`` and ``thickness`` can be changed at run time (``ros2 param set``): the model is
 rebuilt with the new value and keeps its modal state, so the drive sees its resonance move.
@@ -34,7 +40,7 @@ from ipmc_fin_ros.nodes.common import (
 )
 from ipmc_fin_ros.params import FIN_PLANT
 from ipmc_fin_ros.physics import FinSimulator, load_design
-from ipmc_fin_ros.sim.plant_logic import SineSource, fin_wrench
+from ipmc_fin_ros.sim.plant_logic import SineSource, fin_wrench, samples_per_tick
 
 
 class FinPlant(SteppedNode):
@@ -54,7 +60,9 @@ class FinPlant(SteppedNode):
         self.base_design = design
         self.design = self._apply_overrides(design, self.p.values)
         self.substeps = int(self.p["substeps"])
-        self.dt = self.step_period / self.substeps
+        self.state_period = float(self.p["state_period"])
+        self.samples = samples_per_tick(self.step_period, self.state_period)
+        self.dt = self.state_period / self.substeps
         self.sim = FinSimulator(self.design, self.dt)
         self.source = SineSource()  # the amplifier's sine, phase-continuous across ticks
         self.ref_freq = 0.0
@@ -70,8 +78,9 @@ class FinPlant(SteppedNode):
         self.wrench_pub = self.create_publisher(WrenchStamped, "wrench", DATA_QOS)
         self.start_stepping()
         self.get_logger().info(
-            f"fin {self.side}: design {self.design.name}, dt {self.dt * 1e3:g} ms x "
-            f"{self.substeps} per tick, coefficients {self.design.force_coefficients}")
+            f"fin {self.side}: design {self.design.name}, physics dt {self.dt * 1e3:g} ms, "
+            f"{self.samples} FinState samples of {self.state_period * 1e3:g} ms per "
+            f"{self.step_period * 1e3:g} ms tick, coefficients {self.design.force_coefficients}")
 
     # -- parameters -----------------------------------------------------------------------------
     @staticmethod
@@ -120,45 +129,60 @@ class FinPlant(SteppedNode):
             self.sim.set_reference_frequency(freq)
             self.ref_freq = freq
 
-        n = self.substeps if dt > 0 else 0
-        if n:
-            sub_dt = dt / n
+        # samples of this tick: round(dt / state_period) (dt is the tick; a real-time graph
+        # that lost a tick steps over two), each `substeps` physics steps long
+        n_samp = max(1, int(round(dt / self.state_period))) if dt > 0 else 0
+        if n_samp:
+            sub = self.substeps
+            sub_dt = dt / (n_samp * sub)
             if abs(sub_dt - self.dt) > 1e-12:
                 self.dt = sub_dt
                 self.sim = self._rebuild_sim(sub_dt)
-            volts = self.source.samples(amp, freq, off, sub_dt, n)
+            volts = self.source.samples(amp, freq, off, sub_dt, n_samp * sub)
             block = self.sim.step_block(volts, self.speed)
             thrust_mean = float(np.mean(block.thrust))
             lift_mean = float(np.mean(block.lift))
             radius = float(np.mean(block.thrust_radius))
             moment = float(np.mean(block.thrust_moment))     # sum r dT, about the root
-            last = {k: float(np.asarray(getattr(block, k))[-1]) for k in (
+            ends = np.arange(1, n_samp + 1) * sub - 1
+            cols = {k: np.asarray(getattr(block, k))[ends].tolist() for k in (
                 "voltage", "tip_deflection", "tip_velocity", "flapping_angle", "thrust", "lift",
                 "power")}
+            cols["mean_thrust"] = np.asarray(block.thrust).reshape(n_samp, sub).mean(
+                axis=1).tolist()
+            dt_ns = int(round(dt * 1e9))
+            prev_ns = stamp_ns - dt_ns
+            stamps = [prev_ns + (dt_ns * (j + 1)) // n_samp for j in range(n_samp)]
+            stamps[-1] = stamp_ns
+            rows = [{k: v[j] for k, v in cols.items()} for j in range(n_samp)]
         else:
-            last = {"voltage": self.source.value(amp, off), "tip_deflection": 0.0,
-                    "tip_velocity": 0.0, "flapping_angle": 0.0, "thrust": 0.0, "lift": 0.0,
-                    "power": 0.0}
+            row = {"voltage": self.source.value(amp, off), "tip_deflection": 0.0,
+                   "tip_velocity": 0.0, "flapping_angle": 0.0, "thrust": 0.0, "lift": 0.0,
+                   "power": 0.0, "mean_thrust": 0.0}
             if self.last:
-                last.update({k: self.last[k] for k in last if k != "voltage"})
+                row.update({k: self.last[k] for k in row if k not in ("voltage", "mean_thrust")})
             thrust_mean = lift_mean = radius = moment = 0.0
-        self.last = last
+            stamps, rows = [stamp_ns], [row]
+        self.last = rows[-1]
 
-        st = FinState(header=header(stamp_ns, self.frame_id))
-        st.drive_voltage = last["voltage"]
-        st.drive_amplitude = amp
-        st.drive_frequency = freq
-        st.drive_offset = off
-        st.drive_current = float("nan")
-        st.tip_deflection = last["tip_deflection"]
-        st.tip_velocity = last["tip_velocity"]
-        st.flapping_angle = last["flapping_angle"]
-        st.thrust = last["thrust"]
-        st.lift = last["lift"]
-        st.hydrodynamic_power = last["power"]
-        st.mean_thrust = thrust_mean
-        st.forward_speed = self.speed
-        self.state_pub.publish(st)
+        # the samples in stamp order, the tick's own last: a lockstep reader takes the one
+        # stamped with the tick as "the burst is complete" (see ipmc_fin_ros.sim.lockstep)
+        for t_ns, r in zip(stamps, rows):
+            st = FinState(header=header(t_ns, self.frame_id))
+            st.drive_voltage = r["voltage"]
+            st.drive_amplitude = amp
+            st.drive_frequency = freq
+            st.drive_offset = off
+            st.drive_current = float("nan")
+            st.tip_deflection = r["tip_deflection"]
+            st.tip_velocity = r["tip_velocity"]
+            st.flapping_angle = r["flapping_angle"]
+            st.thrust = r["thrust"]
+            st.lift = r["lift"]
+            st.hydrodynamic_power = r["power"]
+            st.mean_thrust = r["mean_thrust"]
+            st.forward_speed = self.speed
+            self.state_pub.publish(st)
 
         w = WrenchStamped(header=header(stamp_ns, self.frame_id))
         wr = fin_wrench(self.side, thrust_mean, lift_mean, moment, radius)

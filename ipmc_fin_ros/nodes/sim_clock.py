@@ -70,10 +70,11 @@ class SimClock(SchemaChecked, Node):
         self.stalled: list[str] = []
         self.wait_started = time.monotonic()
         self._steady = Clock(clock_type=STEADY)
-        # real time: wake four times per tick so a tick leaves at most a quarter period late;
-        # lockstep: the timer only watches for stalled participants
-        period = self.step_period / self.rtf / 4.0 if self.rtf > 0 else 0.05
-        self.timer = self.create_timer(min(period, 0.05), self._on_timer, clock=self._steady)
+        # real time: wake at least four times per tick and every 5 ms, so a tick leaves at most
+        # 5 ms (or a quarter period) late; lockstep: the timer only watches for stalled
+        # participants
+        period = min(self.step_period / self.rtf / 4.0, 0.005) if self.rtf > 0 else 0.05
+        self.timer = self.create_timer(period, self._on_timer, clock=self._steady)
         self.diag_timer = self.create_timer(1.0, self._diagnostics, clock=self._steady)
         self.get_logger().info(
             f"waiting for {len(self.participants)} participants: {sorted(self.participants)}; "

@@ -519,12 +519,16 @@ class FinSimulator:
                 x = ad @ x + bd * v[i]
                 ys[:, i] = cy @ x + dy * v[i]
         else:
-            for start in range(0, n, _BLOCK):
-                u = v[start : start + _BLOCK]
+            # blocks of up to _BLOCK steps; a shorter input gets matrices of its own length
+            # (their cost grows as k^2 and they are rebuilt after every change of the model,
+            # e.g. each tick of a frequency sweep)
+            kb = min(_BLOCK, n)
+            for start in range(0, n, kb):
+                u = v[start : start + kb]
                 k = u.size
-                o, toe, powers, wfin = self._block_mats(_BLOCK)
-                if k < _BLOCK:
-                    o, toe, wfin = o[:k], toe[:, :k, :k], wfin[:, _BLOCK - k :]
+                o, toe, powers, wfin = self._block_mats(kb)
+                if k < kb:
+                    o, toe, wfin = o[:k], toe[:, :k, :k], wfin[:, kb - k :]
                 ys[:, start : start + k] = np.einsum("kom,m->ok", o, x) + toe @ u
                 x = powers[k] @ x + wfin @ u
         self._x = x

@@ -25,6 +25,7 @@ from ipmc_fin_ros.params import (
     load_ros_params_file,
     validate_all,
 )
+from ipmc_fin_ros.sim.plant_logic import samples_per_tick
 
 
 @dataclass
@@ -101,7 +102,7 @@ def build_graph(*, design: str, duration: float, real_time_factor: float,
         Simulated seconds per wall second; 0 = lockstep.
     step_period : float or None
         Clock tick [s], for every node; None = the ``sim_clock`` section of the parameter files
-        (default 0.01 s).
+        (default 0.1 s).
     sides : sequence of str
         Fins of the vehicle.
     mission, mission_amplitude, mission_frequency
@@ -149,7 +150,8 @@ def build_graph(*, design: str, duration: float, real_time_factor: float,
     files += [load_ros_params_file(f) for f in params_files]
     stepped = [p.fqn for p in procs if p.executable != "sim_clock"]
     if step_period is None:
-        step_period = _matching_sections(files, clock).get("step_period", 0.01)
+        step_period = _matching_sections(files, clock).get(
+            "step_period", next(s.default for s in SIM_CLOCK if s.name == "step_period"))
     for proc in procs:
         merged = _matching_sections(files, proc)
         merged.update(proc.params)            # the command line wins over files
@@ -165,6 +167,11 @@ def build_graph(*, design: str, duration: float, real_time_factor: float,
             proc.params = validate_all(schema, merged)
         except ConfigError as exc:
             raise ConfigError(f"{proc.fqn}.{exc.field}", exc.reason) from None
+        if proc.executable == "fin_plant":
+            try:
+                samples_per_tick(proc.params["step_period"], proc.params["state_period"])
+            except ConfigError as exc:
+                raise ConfigError(f"{proc.fqn}.{exc.field}", exc.reason) from None
         if proc.executable != "sim_clock":
             proc.params["use_sim_time"] = True
     return procs

@@ -6,6 +6,12 @@ each of its inputs, the message stamped ``t_(k-1)`` (lockstep mode) — or simpl
 ``t_k`` and acknowledges. Because every node computes step ``k`` from exactly the outputs of step
 ``k-1``, two runs with the same parameters produce the same trajectories, whatever order DDS
 delivers the messages in.
+
+A *batch* input is a stream that a peer publishes several times per tick (``fin_plant`` publishes
+one ``FinState`` per sample, e.g. ten per 100 ms tick): the step gets every message stamped after
+the ones it has already had, up to ``t_(k-1)`` in lockstep — the peer publishes its burst in stamp
+order and reliable DDS keeps the order of one writer, so the message stamped ``t_(k-1)`` arriving
+means the whole burst has.
 """
 
 from __future__ import annotations
@@ -28,16 +34,21 @@ class InputChannel:
         Whether the node must wait for this input in lockstep mode.
     history : int
         How many stamps to keep.
+    batch : bool
+        The step receives the list of every message not yet handed out (see the module
+        docstring) instead of one message.
     """
 
     name: str
     required: bool = True
     history: int = 256
+    batch: bool = False
     _by_stamp: dict[int, Any] = field(default_factory=dict)
     _order: deque[int] = field(default_factory=deque)
     latest: Any = None
     latest_stamp: int | None = None
     received: int = 0
+    consumed_stamp: int | None = None
 
     def add(self, stamp_ns: int, msg: Any) -> None:
         """Store ``msg`` under ``stamp_ns`` (a repeat of a stamp replaces the earlier message)."""
@@ -53,6 +64,18 @@ class InputChannel:
     def get(self, stamp_ns: int) -> Any:
         """Message stamped exactly ``stamp_ns``, or ``None``."""
         return self._by_stamp.get(stamp_ns)
+
+    def take_batch(self, upto_ns: int | None) -> list[Any]:
+        """Messages stamped after the last batch and at most ``upto_ns`` (all if None), in order.
+
+        They count as handed out: the next batch starts after them.
+        """
+        lo = self.consumed_stamp
+        stamps = sorted(s for s in self._by_stamp
+                        if (lo is None or s > lo) and (upto_ns is None or s <= upto_ns))
+        if stamps:
+            self.consumed_stamp = stamps[-1]
+        return [self._by_stamp[s] for s in stamps]
 
     def discard_before(self, stamp_ns: int) -> None:
         """Forget messages older than ``stamp_ns``."""
@@ -114,20 +137,28 @@ class StepSynchronizer:
         while self.pending:
             stamp = self.pending[0]
             prev = self.last_stamp
+            inputs: dict[str, Any]
             if prev is None:
                 # the first tick starts from the initial state: in lockstep no input is used
                 # (whether a peer's first output has arrived yet is a race)
-                inputs = {n: (None if self.lockstep else c.latest)
-                          for n, c in self.channels.items()}
+                if self.lockstep:
+                    inputs = {n: ([] if c.batch else None) for n, c in self.channels.items()}
+                else:
+                    inputs = {n: (c.take_batch(None) if c.batch else c.latest)
+                              for n, c in self.channels.items()}
             elif self.lockstep:
+                if any(c.required and c.get(prev) is None for c in self.channels.values()):
+                    return ready
                 inputs = {}
                 for n, c in self.channels.items():
-                    m = c.get(prev)
-                    if m is None and c.required:
-                        return ready
-                    inputs[n] = m if m is not None else c.latest
+                    if c.batch:
+                        inputs[n] = c.take_batch(prev)
+                    else:
+                        m = c.get(prev)
+                        inputs[n] = m if m is not None else c.latest
             else:
-                inputs = {n: c.latest for n, c in self.channels.items()}
+                inputs = {n: (c.take_batch(None) if c.batch else c.latest)
+                          for n, c in self.channels.items()}
             self.pending.popleft()
             self.last_stamp = stamp
             self.steps += 1

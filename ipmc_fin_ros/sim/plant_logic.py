@@ -12,6 +12,39 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from ipmc_fin_ros.errors import ConfigError
+
+
+def samples_per_tick(step_period: float, state_period: float) -> int:
+    """Number of ``FinState`` samples per clock tick.
+
+    Parameters
+    ----------
+    step_period : float
+        Clock tick [s].
+    state_period : float
+        ``FinState`` sample period [s].
+
+    Returns
+    -------
+    int
+        ``step_period / state_period``.
+
+    Raises
+    ------
+    ConfigError
+        If the tick is not a whole number (>= 1) of sample periods.
+    """
+    if not (state_period > 0 and step_period > 0):
+        raise ConfigError("state_period", "state_period and step_period must be > 0 s")
+    n = int(round(step_period / state_period))
+    if n < 1 or abs(n * state_period - step_period) > 1e-9 * step_period:
+        k = max(1, math.ceil(step_period / state_period - 1e-9))
+        raise ConfigError("state_period", f"{state_period:g} s does not divide the tick "
+                                          f"step_period {step_period:g} s into whole samples "
+                                          f"(e.g. {step_period / k:g} s)")
+    return n
+
 
 @dataclass
 class SineSource:

@@ -19,7 +19,7 @@ The ROS boundary (ENU / FLU) is reached only through :mod:`ipmc_fin_ros.vehicle.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Union
 
@@ -211,6 +211,7 @@ class Vehicle3DOF:
         self.max_substep = max_substep
         self._m = mass_matrix(params)
         self._m_inv = np.linalg.inv(self._m)
+        self._m_inv_rows = [[float(v) for v in row] for row in self._m_inv]
         self.reset()
 
     def reset(self) -> None:
@@ -260,6 +261,26 @@ class Vehicle3DOF:
         rhs = tau - coriolis_matrix(p, nu) @ nu - damping_matrix(p, nu) @ nu
         return np.asarray(self._m_inv @ rhs, dtype=float)
 
+    def _rhs_scalar(self, x: Sequence[float], tau: Sequence[float]) -> list[float]:
+        """``_deriv`` written out on floats (``x = (n, e, psi, u, v, r)``, ``tau`` FRD)."""
+        p = self.params
+        _, _, psi, u, v, r = x
+        m, xg = p.mass, p.x_g
+        au, av, _ = p.added_mass
+        dl, dq = p.linear_damping, p.quadratic_damping
+        c13 = -m * (xg * r + v) - av * v
+        c23 = m * u + au * u
+        # rhs = tau - C(nu) nu - D(nu) nu
+        f0 = tau[0] - c13 * r - (dl[0] + dq[0] * abs(u)) * u
+        f1 = tau[1] - c23 * r - (dl[1] + dq[1] * abs(v)) * v
+        f2 = tau[2] + c13 * u + c23 * v - (dl[2] + dq[2] * abs(r)) * r
+        mi = self._m_inv_rows
+        c, s = math.cos(psi), math.sin(psi)
+        return [c * u - s * v, s * u + c * v, r,
+                mi[0][0] * f0 + mi[0][1] * f1 + mi[0][2] * f2,
+                mi[1][0] * f0 + mi[1][1] * f1 + mi[1][2] * f2,
+                mi[2][0] * f0 + mi[2][1] * f1 + mi[2][2] * f2]
+
     def _deriv(self, x: Array, tau: Array) -> Array:
         psi = x[2]
         nu = x[3:]
@@ -296,13 +317,19 @@ class Vehicle3DOF:
             tau = tau + np.asarray(tau_extra, dtype=float).reshape(3)
         n = max(1, math.ceil(dt / self.max_substep - 1e-9))
         h = dt / n
-        x = np.concatenate([self._eta, self._nu])
+        # RK4 on plain floats: the same right-hand side as _deriv (tested equal), about ten
+        # times faster than 3-vectors through numpy, which matters at every tick of the graph
+        xs = [float(v) for v in self._eta] + [float(v) for v in self._nu]
+        t3 = (float(tau[0]), float(tau[1]), float(tau[2]))
+        f = self._rhs_scalar
         for _ in range(n):
-            k1 = self._deriv(x, tau)
-            k2 = self._deriv(x + 0.5 * h * k1, tau)
-            k3 = self._deriv(x + 0.5 * h * k2, tau)
-            k4 = self._deriv(x + h * k3, tau)
-            x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            k1 = f(xs, t3)
+            k2 = f([a + 0.5 * h * b for a, b in zip(xs, k1)], t3)
+            k3 = f([a + 0.5 * h * b for a, b in zip(xs, k2)], t3)
+            k4 = f([a + h * b for a, b in zip(xs, k3)], t3)
+            xs = [a + (h / 6.0) * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+                  for a, b1, b2, b3, b4 in zip(xs, k1, k2, k3, k4)]
+        x = np.array(xs)
         if not np.all(np.isfinite(x)):
             raise FloatingPointError("vehicle state diverged (dt too large for the parameters?)")
         x[2] = frames.wrap_pi(float(x[2]))

@@ -1,5 +1,6 @@
 # State of one IPMC fin: the drive applied to it and its measured/simulated response.
-# Published by fin_plant at every step (or by a hardware fin's sensing node).
+# Published by fin_plant once per sample period (state_period, 10 ms by default; the samples of a
+# tick leave together at the tick), or by a hardware fin's sensing node at its own rate.
 # Frame: fin_<side>_link (origin at the fin root, axes parallel to base_link, FLU).
 
 std_msgs/Header header
@@ -17,5 +18,5 @@ float64 flapping_angle       # [rad] atan(tip_deflection / length)
 float64 thrust               # [N] instantaneous hydrodynamic thrust (+x, forward)
 float64 lift                 # [N] instantaneous hydrodynamic lift (+z)
 float64 hydrodynamic_power   # [W] instantaneous power the fin puts into the water
-float64 mean_thrust          # [N] thrust averaged over the last simulated step interval
+float64 mean_thrust          # [N] thrust averaged over the sample period ending at header.stamp
 float64 forward_speed        # [m/s] free-stream speed the hydrodynamic model used

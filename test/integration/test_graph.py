@@ -114,7 +114,8 @@ def test_differential_amplitude_turns_the_vehicle(fin_sim, tmp_path, mission, si
 def test_lockstep_runs_are_reproducible(fin_sim):
     a = fin_sim("--duration", "4", "--real-time-factor", "0")
     b = fin_sim("--duration", "4", "--real-time-factor", "0")
+    # FinState every 10 ms (state_period), odometry every 100 ms tick (step_period)
     assert a["fins"]["left"]["samples"] == b["fins"]["left"]["samples"] == 401
-    assert a["vehicle"]["samples"] == 401
+    assert a["vehicle"]["samples"] == 41
     assert a["topic_digests"] == b["topic_digests"]
     assert a["digest"] == b["digest"]

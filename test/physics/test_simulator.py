@@ -39,7 +39,7 @@ def test_default_reference_is_first_wet_mode(baseline) -> None:
     assert sim.reference_frequency == pytest.approx(FinModel(baseline).natural_frequencies()[0])
 
 
-@pytest.mark.parametrize("n", [20, 700])
+@pytest.mark.parametrize("n", [20, 100, 700])   # recursion, one tick-sized block, 256-blocks
 def test_block_equals_single_steps(baseline, n: int) -> None:
     rng = np.random.default_rng(1)
     v = rng.uniform(-6, 6, n)

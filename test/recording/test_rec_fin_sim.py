@@ -22,7 +22,8 @@ from ipmc_fin_ros.recording import load_recording, summarize
 if importlib.util.find_spec("ipmc_fin_ros.cli.fin_sim") is None:  # pragma: no cover
     pytest.skip("fin_sim not available", allow_module_level=True)
 
-DURATION, STEP = 3.0, 0.01  # s (config/fin_sim.yaml step_period)
+# s: config/fin_sim.yaml's sim_clock step_period (the tick) and fin_plant state_period (FinState)
+DURATION, STEP, SAMPLE = 3.0, 0.1, 0.01
 
 
 @pytest.fixture(scope="module")
@@ -44,10 +45,12 @@ def test_counts_agree_across_readers_and_lockstep(sim_rec: Path) -> None:
         rb = Counter(c.topic for c, _, raw in r.messages()
                      if r.deserialize(raw, c.msgtype) is not None)
     assert {k: v for k, v in ours.items() if v} == dict(m2) == dict(rb)
-    ticks = int(round(DURATION / STEP)) + 1  # stamps 0, 0.01, ..., 3.00
-    for topic in ("/clock", "/fin/left/state", "/fin/right/state", "/fin/left/wrench",
-                  "/vehicle/odom"):
+    ticks = int(round(DURATION / STEP)) + 1  # stamps 0, 0.1, ..., 3.0
+    for topic in ("/clock", "/fin/left/wrench", "/vehicle/odom"):
         assert ours[topic] == ticks, topic
+    samples = int(round(DURATION / SAMPLE)) + 1  # FinState: 0, 0.01, ..., 3.00
+    for topic in ("/fin/left/state", "/fin/right/state"):
+        assert ours[topic] == samples, topic
     with open(sim_rec, "rb") as fh:
         meta = {m.name: m.metadata for m in make_reader(fh).iter_metadata()}
     info = yaml.safe_load(meta["rosbag2"]["serialized_metadata"])
@@ -60,7 +63,8 @@ def test_values_agree_with_mcap_ros2(sim_rec: Path) -> None:
                                                             topics=["/fin/left/state"])]
     assert np.array_equal(rec["/fin/left/state"]["thrust"], np.asarray(thrust))
     stamps = rec["/fin/left/state"].t
-    assert np.allclose(np.diff(stamps), STEP)
+    assert np.allclose(np.diff(stamps), SAMPLE)
     s = summarize(rec)
     assert set(s["fins"]) == {"left", "right"}
-    assert s["vehicle"]["samples"] == len(stamps)
+    assert s["vehicle"]["samples"] == len(rec["/vehicle/odom"].t) == int(
+        round(DURATION / STEP)) + 1

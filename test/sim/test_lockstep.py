@@ -101,3 +101,65 @@ def test_history_is_bounded():
         ch.add(k, k)
     assert ch.get(99) == 99 and ch.get(10) is None
     assert len(ch._by_stamp) == 8
+
+
+def _burst(t_end, n, period):
+    """The stamps of a peer's burst of ``n`` samples ending at ``t_end``."""
+    return [t_end - (n - 1 - i) * period for i in range(n)]
+
+
+def test_batch_input_hands_over_each_burst_whole_and_once():
+    # a plant publishing 5 samples per 50 ms tick; the drive's step k gets the samples stamped
+    # in (t_(k-2), t_(k-1)], released only by the last one of the burst
+    tick, n, per = 50 * MS, 5, 10 * MS
+    sync = StepSynchronizer([InputChannel("s", batch=True)], lockstep=True)
+    assert sync.on_tick(0) == [(0, None, {"s": []})]
+    assert sync.on_input("s", 0, "s@0") == []          # the tick-0 sample
+    assert sync.on_tick(tick) == [(tick, 0, {"s": ["s@0"]})]
+    assert sync.on_tick(2 * tick) == []
+    stamps = _burst(tick, n, per)
+    for st in stamps[:-1]:
+        assert sync.on_input("s", st, f"s@{st // MS}") == []   # burst not complete yet
+    steps = sync.on_input("s", stamps[-1], f"s@{stamps[-1] // MS}")
+    assert steps == [(2 * tick, tick, {"s": [f"s@{st // MS}" for st in stamps]})]
+    # early samples of the next burst are kept for the next step, not handed out now
+    nxt = _burst(2 * tick, n, per)
+    sync.on_input("s", nxt[0], "early")
+    steps = sync.on_tick(3 * tick)
+    assert steps == []
+    for st in nxt[1:]:
+        steps += sync.on_input("s", st, st)
+    assert steps[0][2]["s"] == ["early"] + nxt[1:]
+
+
+def test_batch_input_in_real_time_gets_everything_new():
+    sync = StepSynchronizer([InputChannel("s", batch=True)], lockstep=False)
+    for st in (1, 2, 3):
+        sync.on_input("s", st * MS, st)
+    assert sync.on_tick(10 * MS)[0][2]["s"] == [1, 2, 3]
+    assert sync.on_tick(20 * MS)[0][2]["s"] == []       # nothing new: nothing repeated
+    sync.on_input("s", 15 * MS, 15)
+    assert sync.on_tick(30 * MS)[0][2]["s"] == [15]
+
+
+def test_batch_steps_do_not_depend_on_how_the_bursts_interleave_with_ticks():
+    tick, n, per = 50 * MS, 5, 10 * MS
+    ref = None
+    rng = random.Random(3)
+    for _trial in range(20):
+        sync = StepSynchronizer([InputChannel("s", batch=True)], lockstep=True)
+        events = [("tick", 0)]
+        for k in range(1, 8):
+            burst = [("in", st) for st in (_burst(0, 1, per) if k == 1 else
+                                           _burst((k - 1) * tick, n, per))]
+            # the tick may come before, inside or after the burst (never before the peer
+            # finished the previous tick, which the burst's last sample stands for)
+            pos = rng.randint(0, len(burst))
+            events += burst[:pos] + [("tick", k * tick)] + burst[pos:]
+        got = []
+        for kind, st in events:
+            got += sync.on_tick(st) if kind == "tick" else sync.on_input("s", st, st)
+        if ref is None:
+            ref = got
+        assert got == ref
+    assert [len(s[2]["s"]) for s in ref] == [0, 1] + [n] * 6

@@ -96,6 +96,18 @@ def test_graph_refuses_bad_value_naming_node_and_field(tmp_path):
     assert "[1, 1000]" in str(exc.value)
 
 
+def test_graph_refuses_a_sample_period_that_does_not_divide_the_tick(tmp_path):
+    user = tmp_path / "u.yaml"
+    user.write_text(yaml.safe_dump({"fin_plant": {"ros__parameters": {"state_period": 0.03}}}))
+    with pytest.raises(ConfigError) as exc:
+        build_graph(design="baseline", duration=1, real_time_factor=0, step_period=0.1,
+                    params_files=[user])
+    assert "/fin/left/fin_plant.state_period" in str(exc.value)
+    procs = build_graph(design="baseline", duration=1, real_time_factor=0, step_period=0.09,
+                        params_files=[user])           # 0.09 s = 3 samples of 0.03 s
+    assert next(p for p in procs if p.executable == "fin_plant").params["state_period"] == 0.03
+
+
 def test_missions():
     m = Mission("turn_left", amplitude=0.06, turn_ratio=0.5)
     assert m.command("left", 0).amplitude == pytest.approx(0.03)

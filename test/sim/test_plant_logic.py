@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from ipmc_fin_ros.sim.plant_logic import SineSource, fin_wrench
+from ipmc_fin_ros.errors import ConfigError
+from ipmc_fin_ros.sim.plant_logic import SineSource, fin_wrench, samples_per_tick
 
 
 def test_sine_is_phase_continuous_across_blocks_and_frequency_changes():
@@ -39,3 +40,20 @@ def test_wrench_is_r_cross_f_for_each_side():
     assert left.torque[2] + right.torque[2] == 0.0 and left.torque[0] + right.torque[0] == 0.0
     with pytest.raises(ValueError):
         fin_wrench("middle", 1, 0, 0, 0)
+
+
+@pytest.mark.parametrize(("tick", "period", "n"), [(0.1, 0.01, 10), (0.05, 0.01, 5),
+                                                   (0.01, 0.01, 1), (0.1, 0.1 / 23, 23)])
+def test_samples_per_tick_whole_fractions(tick, period, n):
+    assert samples_per_tick(tick, period) == n
+
+
+@pytest.mark.parametrize(("tick", "period"), [(0.1, 0.03), (0.01, 0.02), (0.015, 0.01)])
+def test_samples_per_tick_refuses_what_does_not_divide_and_proposes_a_period(tick, period):
+    with pytest.raises(ConfigError) as exc:
+        samples_per_tick(tick, period)
+    assert exc.value.field == "state_period"
+    assert "does not divide" in str(exc.value)
+    # the proposed period divides the tick
+    proposed = float(str(exc.value).split("(e.g. ")[1].split(" s)")[0])
+    assert samples_per_tick(tick, proposed) >= 1

@@ -346,3 +346,15 @@ def test_default_vehicle_file_follows_the_config_dir(tmp_path, monkeypatch):
     (tmp_path / "vehicle.yaml").write_text(_yaml.safe_dump(src))
     monkeypatch.setenv("IPMC_FIN_CONFIG_DIR", str(tmp_path))
     assert _load().name == "relocated_test_vehicle"
+
+
+@pytest.mark.parametrize("x_g", [0.0, 0.004])
+def test_scalar_right_hand_side_equals_the_matrix_form(x_g: float) -> None:
+    """The float RK4 path of ``step`` uses the same M^-1 (tau - C nu - D nu) as ``_deriv``."""
+    veh = Vehicle3DOF(params(x_g=x_g))
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        x = rng.normal(size=6) * np.array([1.0, 1.0, 3.0, 0.2, 0.1, 1.0])
+        tau = rng.normal(size=3) * 1e-3
+        np.testing.assert_allclose(veh._rhs_scalar(list(x), list(tau)), veh._deriv(x, tau),
+                                   rtol=1e-12, atol=1e-15)
