@@ -154,7 +154,6 @@ class FinPlant(SteppedNode):
             prev_ns = stamp_ns - dt_ns
             stamps = [prev_ns + (dt_ns * (j + 1)) // n_samp for j in range(n_samp)]
             stamps[-1] = stamp_ns
-            rows = [{k: v[j] for k, v in cols.items()} for j in range(n_samp)]
         else:
             row = {"voltage": self.source.value(amp, off), "tip_deflection": 0.0,
                    "tip_velocity": 0.0, "flapping_angle": 0.0, "thrust": 0.0, "lift": 0.0,
@@ -162,12 +161,13 @@ class FinPlant(SteppedNode):
             if self.last:
                 row.update({k: self.last[k] for k in row if k not in ("voltage", "mean_thrust")})
             thrust_mean = lift_mean = radius = moment = 0.0
-            stamps, rows = [stamp_ns], [row]
-        self.last = rows[-1]
+            stamps, cols = [stamp_ns], {k: [v] for k, v in row.items()}
+        self.last = {k: v[-1] for k, v in cols.items()}
 
         # the samples in stamp order, the tick's own last: a lockstep reader takes the one
         # stamped with the tick as "the burst is complete" (see ipmc_fin_ros.sim.lockstep)
-        for t_ns, r in zip(stamps, rows):
+        for j, t_ns in enumerate(stamps):
+            r = {k: v[j] for k, v in cols.items()}
             st = FinState(header=header(t_ns, self.frame_id))
             st.drive_voltage = r["voltage"]
             st.drive_amplitude = amp

@@ -23,6 +23,7 @@ from ipmc_fin_ros.params import (
     VEHICLE,
     ParamSpec,
     load_ros_params_file,
+    specs_by_name,
     validate_all,
 )
 from ipmc_fin_ros.sim.plant_logic import samples_per_tick
@@ -151,7 +152,7 @@ def build_graph(*, design: str, duration: float, real_time_factor: float,
     stepped = [p.fqn for p in procs if p.executable != "sim_clock"]
     if step_period is None:
         step_period = _matching_sections(files, clock).get(
-            "step_period", next(s.default for s in SIM_CLOCK if s.name == "step_period"))
+            "step_period", specs_by_name(SIM_CLOCK)["step_period"].default)
     for proc in procs:
         merged = _matching_sections(files, proc)
         merged.update(proc.params)            # the command line wins over files
