@@ -21,7 +21,7 @@ from rclpy.serialization import serialize_message  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from std_msgs.msg import Header  # noqa: E402
 
-N_A, RATE_A = 51, 50.0  # messages, Hz (recorded spacing 20 ms)
+N_A, RATE_A = 101, 50.0  # messages, Hz (recorded spacing 20 ms, 2 s in all)
 N_B, RATE_B = 21, 20.0
 T0 = 1_800_000_000_000_000_000
 
@@ -53,11 +53,14 @@ class _Sub:
         rclpy.init(context=self.ctx, domain_id=domain)
         self.node = rclpy.create_node("replay_check", context=self.ctx)
         qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        # /replay/a records the player's publish time (the DDS source timestamp, system clock):
+        # that is what the player schedules, and it does not move when this process stalls.
         self.a: list[tuple[float, int]] = []
         self.b: list[tuple[float, float]] = []
         self.clock: list[int] = []
         self.node.create_subscription(
-            Header, "/replay/a", lambda m: self.a.append((time.monotonic(), m.stamp.sec)), qos)
+            Header, "/replay/a",
+            lambda m, info: self.a.append((info["source_timestamp"] * 1e-9, m.stamp.sec)), qos)
         self.node.create_subscription(
             msgs.FinState, "/fin/left/state",
             lambda m: self.b.append((time.monotonic(), m.thrust)), qos)
@@ -107,16 +110,16 @@ def test_replay_same_messages_in_order_at_scaled_timing(recording: Path, sub: _S
     assert wait_until(lambda: len(sub.a) >= N_A and len(sub.b) >= N_B, timeout=10)
     assert [i for _, i in sub.a] == list(range(N_A))
     assert [x for _, x in sub.b] == [1e-4 * i for i in range(N_B)]
-    # arrival times relative to the first message follow recorded spacing / rate
+    # Publish times follow recorded spacing / rate. The player schedules on absolute time, so a
+    # CPU stall of the player (seen: 0.18 s on a 2-core machine under load 7, i.e. a run of
+    # late messages) delays the messages inside it and the rest are back on time. So: the whole
+    # span within 5 %, and the typical message (median, after the median offset) within 10 ms.
     t = np.array([ta for ta, _ in sub.a]) - sub.a[0][0]
     expected = np.arange(N_A) / RATE_A / rate
-    assert abs(t[-1] - expected[-1]) < 0.1 * expected[-1]
-    # The player schedules on absolute time, so a CPU stall of the player or the subscriber
-    # (seen: 0.18 s on a 2-core machine under load 7) delays a few messages and the rest are back
-    # on time. Most messages must be within 20 ms and none late by more than 0.5 s.
-    err = np.abs(t - expected)
-    assert np.quantile(err, 0.8) < 0.02
-    assert np.max(err) < 0.5
+    assert abs(t[-1] - expected[-1]) < 0.05 * expected[-1]
+    resid = (t - expected) - np.median(t - expected)
+    assert np.median(np.abs(resid)) < 0.01
+    assert np.max(np.abs(resid)) < 0.5
     # /clock carries the recorded time, advancing, inside the recording
     c = np.array(sub.clock)
     assert c.size >= 10
