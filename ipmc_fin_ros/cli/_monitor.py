@@ -60,6 +60,7 @@ class Monitor(Node):
                                      lambda m, side=s: self._on_status(side, m), DATA_QOS)
         self.create_subscription(Odometry, "/vehicle/odom", self._on_odom, DATA_QOS, raw=True)
         self.clock_stats: dict[str, str] = {}
+        self.diagnostics: dict[str, dict[str, Any]] = {}
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 50)
 
     # -- discovery --------------------------------------------------------------------------
@@ -136,8 +137,17 @@ class Monitor(Node):
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
         for st in msg.status:
+            values = {kv.key: kv.value for kv in st.values}
             if st.name.startswith("sim_clock"):
-                self.clock_stats = {kv.key: kv.value for kv in st.values}
+                self.clock_stats = values
+            level = st.level[0] if isinstance(st.level, (bytes, bytearray)) else int(st.level)
+            rec = self.diagnostics.get(st.name)
+            worst = max(level, rec["worst_level"]) if rec else level
+            worst_msg = st.message if not rec or level >= rec["worst_level"] else \
+                rec["worst_message"]
+            self.diagnostics[st.name] = {"level": level, "message": st.message, "values": values,
+                                         "worst_level": worst, "worst_message": worst_msg,
+                                         "count": (rec["count"] + 1) if rec else 1}
 
     # The graph's messages are hashed and kept as bytes while the run goes on and decoded only
     # when the summary is made: the monitor shares two cores with six nodes in lockstep.
@@ -257,6 +267,7 @@ class Monitor(Node):
         out["digest"] = total.hexdigest()
         out["topic_digests"] = {t: h.hexdigest() for t, h in self.digests.items()}
         out["events"] = self.event_results
+        out["diagnostics"] = self.diagnostics
 
         def num(key: str) -> float:
             try:

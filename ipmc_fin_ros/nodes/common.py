@@ -48,6 +48,8 @@ from ipmc_fin_ros.sim.lockstep import InputChannel, StepSynchronizer
 # writer (discovery is not symmetric in time) still gets the first samples — without that, a
 # lockstep run could wait forever for a tick-0 message (seen once in a few hundred runs). A
 # transient-local writer also serves volatile readers (ros2 topic echo, user nodes).
+BATCH_HISTORY = 4096   # messages a batch input keeps between two steps
+
 DATA_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -296,13 +298,21 @@ class SteppedNode(SchemaChecked, Node):
         """
         if qos is None:
             qos = DATA_QOS if self.lockstep else REALTIME_INPUT_QOS
-        channel = InputChannel(topic, required=required, batch=batch)
+        # A batch input holds every message between two steps: 4096 covers a 40 kHz sensor at
+        # the default 100 ms tick; beyond that the oldest are dropped and counted.
+        channel = InputChannel(topic, required=required, batch=batch,
+                               history=BATCH_HISTORY if batch else 256)
         self._channels.append(channel)
 
         def cb(msg: Any, _topic: str = topic) -> None:
             self._on_input(_topic, msg)
 
         self._subs[topic] = self.create_subscription(msg_type, topic, cb, qos)
+
+    @property
+    def inputs_dropped(self) -> int:
+        """Messages of batch inputs lost to the input history before a step had them."""
+        return sum(c.dropped for c in self._channels)
 
     def start_stepping(self) -> None:
         """Finish wiring: subscribe to ``/clock`` (call at the end of the subclass constructor)."""

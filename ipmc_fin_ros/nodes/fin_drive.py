@@ -46,6 +46,7 @@ from ipmc_fin_ros.drivers.safety import SafetyLimits
 from ipmc_fin_ros.drivers.simulated import SimulatedAmplifier
 from ipmc_fin_ros.errors import ConfigError
 from ipmc_fin_ros.nodes.common import (
+    BATCH_HISTORY,
     COMMAND_QOS,
     DATA_QOS,
     SpecParameters,
@@ -369,6 +370,10 @@ class FinDrive(LifecycleSteppedNode):
             if math.isfinite(age) and age > self.limits.command_timeout:
                 ctl_level = DiagnosticStatus.WARN
                 ctl_msg += f", command stale ({age:.2f} s)"
+            if self.inputs_dropped:
+                ctl_level = DiagnosticStatus.WARN
+                ctl_msg += f", {self.inputs_dropped} state samples dropped (more than " \
+                           f"{BATCH_HISTORY} per step)"
             if r.refusal:
                 ctl_level = DiagnosticStatus.WARN
                 ctl_msg += f", last command refused ({r.refusal}), output held at 0 V"
@@ -385,6 +390,7 @@ class FinDrive(LifecycleSteppedNode):
                       "last_refusal": self.last_refusal,
                       "clamp": r.clamp,
                       "step_overruns": self.overruns,
+                      "state_samples_dropped": self.inputs_dropped,
                       "step_wall_time_max_ms": self.step_wall_time_max * 1e3,
                       "parameter_changes_rejected": self.p.rejected}
         ctl = diagnostic_status(f"{name}: resonance controller", hw, ctl_level, ctl_msg, values)

@@ -150,7 +150,7 @@ class SimClock(SchemaChecked, Node):
         elif c.overruns:
             level, msg = DiagnosticStatus.WARN, f"{c.overruns} step overruns"
         if self.finished:
-            msg = "finished; " + msg
+            msg = "finished" if msg == "running" else "finished; " + msg
         values: dict[str, Any] = {"mode": "lockstep" if c.lockstep else "real_time"}
         values.update(st)
         values["ticks"] = c.tick + 1

@@ -33,10 +33,16 @@ class InputChannel:
     required : bool
         Whether the node must wait for this input in lockstep mode.
     history : int
-        How many stamps to keep.
+        How many stamps to keep. For a batch input this bounds the messages per step: more
+        than ``history`` between two steps and the oldest are lost (counted in ``dropped``).
     batch : bool
         The step receives the list of every message not yet handed out (see the module
         docstring) instead of one message.
+
+    Attributes
+    ----------
+    dropped : int
+        Messages of a batch input that the history let go before a step had them.
     """
 
     name: str
@@ -49,6 +55,7 @@ class InputChannel:
     latest_stamp: int | None = None
     received: int = 0
     consumed_stamp: int | None = None
+    dropped: int = 0
 
     def add(self, stamp_ns: int, msg: Any) -> None:
         """Store ``msg`` under ``stamp_ns`` (a repeat of a stamp replaces the earlier message)."""
@@ -59,7 +66,10 @@ class InputChannel:
         if self.latest_stamp is None or stamp_ns >= self.latest_stamp:
             self.latest, self.latest_stamp = msg, stamp_ns
         while len(self._order) > self.history:
-            self._by_stamp.pop(self._order.popleft(), None)
+            old = self._order.popleft()
+            if (self._by_stamp.pop(old, None) is not None and self.batch
+                    and (self.consumed_stamp is None or old > self.consumed_stamp)):
+                self.dropped += 1
 
     def get(self, stamp_ns: int) -> Any:
         """Message stamped exactly ``stamp_ns``, or ``None``."""

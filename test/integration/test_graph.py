@@ -71,6 +71,39 @@ def test_run_time_parameter_change_is_retracked(retrack_run):
                                                            rel=0.05)
 
 
+def test_diagnostics_report_lock_command_age_and_overruns(retrack_run):
+    """Every node's /diagnostics, as the monitor received them over DDS during the run."""
+    s, _, _ = retrack_run
+    d = s["diagnostics"]
+    n_s = s["sim_time_s"]
+    for name in ("/fin/left/fin_plant: fin plant", "/fin/right/fin_plant: fin plant",
+                 "/vehicle/vehicle_dynamics: vehicle", "/fin/left/fin_drive: resonance controller",
+                 "/fin/right/fin_drive: resonance controller", "/fin/right/fin_drive: driver",
+                 "sim_clock: clock"):
+        assert name in d, sorted(d)
+    for name, st in d.items():
+        if name != "sim_clock: clock":        # once per simulated second, each
+            assert st["count"] >= 0.8 * n_s, (name, st["count"])
+    ctl = d["/fin/right/fin_drive: resonance controller"]
+    assert ctl["level"] == 0 and "locked" in ctl["message"], ctl   # OK at the end: locked
+    v = ctl["values"]
+    assert v["locked"] == "True" and v["saturated"] == "False"
+    assert float(v["resonance_estimate_hz"]) == pytest.approx(
+        s["fins"]["right"]["resonance_hz"], rel=1e-3)
+    # the mission's command is repeated every tick: its age stays under the watchdog's timeout
+    assert 0.0 <= float(v["command_age_s"]) < 0.5
+    assert v["step_overruns"] == "0" and v["state_samples_dropped"] == "0"
+    for side in ("left", "right"):
+        plant = d[f"/fin/{side}/fin_plant: fin plant"]
+        assert plant["worst_level"] == 0 and plant["values"]["step_overruns"] == "0"
+    # the left plant reports the stiffness the run-time event set
+    e_left = float(d["/fin/left/fin_plant: fin plant"]["values"]["youngs_modulus_pa"])
+    assert e_left == pytest.approx(retrack_run[2], rel=1e-5)
+    clock = d["sim_clock: clock"]
+    assert clock["worst_level"] == 0, clock
+    assert float(clock["values"]["ticks"]) == pytest.approx(n_s / 0.1, abs=1)
+
+
 def test_vehicle_accelerates_to_thrust_drag_balance(fin_sim, tmp_path):
     """Fixed drive at the predicted resonance; light test body (surge time constant ~1.7 s)."""
     design = load_design("baseline")

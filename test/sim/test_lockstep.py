@@ -142,6 +142,24 @@ def test_batch_input_in_real_time_gets_everything_new():
     assert sync.on_tick(30 * MS)[0][2]["s"] == [15]
 
 
+def test_batch_input_counts_what_its_history_lets_go_unhanded():
+    # a sensor faster than the history per step: the oldest new samples are lost and counted,
+    # the step gets the newest ``history`` of them; samples already handed out are not counted
+    sync = StepSynchronizer([InputChannel("s", batch=True, history=4),
+                             InputChannel("n", history=4)],
+                            lockstep=False)
+    for st in range(1, 7):
+        sync.on_input("s", st * MS, st)
+    assert sync.channels["s"].dropped == 2
+    assert sync.on_tick(10 * MS)[0][2]["s"] == [3, 4, 5, 6]
+    for st in range(11, 15):     # four more: the history evicts four handed-out ones, no loss
+        sync.on_input("s", st * MS, st)
+    assert sync.channels["s"].dropped == 2
+    for st in range(1, 10):      # a plain input evicting old stamps loses nothing it owes
+        sync.on_input("n", st * MS, st)
+    assert sync.channels["n"].dropped == 0
+
+
 def test_batch_steps_do_not_depend_on_how_the_bursts_interleave_with_ticks():
     tick, n, per = 50 * MS, 5, 10 * MS
     ref = None
