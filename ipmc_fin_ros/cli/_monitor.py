@@ -18,16 +18,24 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from ipmc_fin_ros.nodes.common import CLOCK_QOS, DATA_QOS, parameter_value, stamp_to_ns
+from ipmc_fin_ros.nodes.common import (
+    CLOCK_QOS,
+    DATA_QOS,
+    graph_qos,
+    parameter_value,
+    stamp_to_ns,
+)
 from ipmc_fin_ros.vehicle.frames import yaw_from_quaternion
 
 
 class Monitor(Node):
     """Watches the graph for ``fin_sim``; hashes every state and odometry message it sees."""
 
-    def __init__(self, sides: Sequence[str], events: Sequence[tuple[float, str, str, Any]]
-                 ) -> None:
+    def __init__(self, sides: Sequence[str], events: Sequence[tuple[float, str, str, Any]],
+                 lockstep: bool = True) -> None:
         super().__init__("fin_sim_monitor")
+        data_qos = graph_qos(lockstep)     # must match the writers' durability (see graph_qos)
+        clock_qos = CLOCK_QOS if lockstep else data_qos
         self.sides = list(sides)
         self.sim_time = 0.0
         self.first_tick_wall: float | None = None
@@ -51,14 +59,14 @@ class Monitor(Node):
             node: self.create_client(SetParameters, f"{node}/set_parameters")
             for node in {e[1] for e in self.events}}
         self._ready_pub: Any = None
-        self.create_subscription(ClockMsg, "/clock", self._on_clock, CLOCK_QOS)
+        self.create_subscription(ClockMsg, "/clock", self._on_clock, clock_qos)
         for s in sides:
             self.create_subscription(FinState, f"/fin/{s}/state",
-                                     lambda raw, side=s: self._on_state(side, raw), DATA_QOS,
+                                     lambda raw, side=s: self._on_state(side, raw), data_qos,
                                      raw=True)
             self.create_subscription(DriveStatus, f"/fin/{s}/drive_status",
-                                     lambda m, side=s: self._on_status(side, m), DATA_QOS)
-        self.create_subscription(Odometry, "/vehicle/odom", self._on_odom, DATA_QOS, raw=True)
+                                     lambda m, side=s: self._on_status(side, m), data_qos)
+        self.create_subscription(Odometry, "/vehicle/odom", self._on_odom, data_qos, raw=True)
         self.clock_stats: dict[str, str] = {}
         self.diagnostics: dict[str, dict[str, Any]] = {}
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 50)

@@ -248,7 +248,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     from ipmc_fin_ros.cli._monitor import Monitor
     from ipmc_fin_ros.nodes.common import make_executor
 
-    monitor = Monitor(SIDES, events)
+    monitor = Monitor(SIDES, events, lockstep=args.rtf == 0.0)
     children: list[tuple[str, subprocess.Popen[bytes], Any]] = []
     stop = {"sig": None}
 

@@ -64,13 +64,25 @@ COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)
 # /clock: reliable and transient-local (as DATA_QOS) so lockstep never loses a tick; best-effort
-# volatile readers such as rclpy's time source still match.
+# volatile readers such as rclpy's time source still match. In real time: graph_qos(False).
 CLOCK_QOS = DATA_QOS
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 STEADY = ClockType.STEADY_TIME
+
+
+def graph_qos(lockstep: bool) -> QoSProfile:
+    """QoS of the graph's data writers and of the observers' readers.
+
+    Lockstep: ``DATA_QOS`` (transient-local, see above). Real time: the same depth and
+    reliability but volatile, as sensors and ROS drivers publish — a late subscriber
+    (``ros2 topic echo``, Foxglove, PlotJuggler), which matches a transient-local writer's
+    durability, would otherwise first get up to ``depth`` old messages; in real time nothing
+    waits for a particular message (commands repeat every tick), so there is no race to cover.
+    """
+    return DATA_QOS if lockstep else REALTIME_INPUT_QOS
 
 
 def stamp_to_ns(stamp: TimeMsg) -> int:

@@ -48,10 +48,10 @@ from ipmc_fin_ros.errors import ConfigError
 from ipmc_fin_ros.nodes.common import (
     BATCH_HISTORY,
     COMMAND_QOS,
-    DATA_QOS,
     SpecParameters,
     SteppedNode,
     diagnostic_status,
+    graph_qos,
     header,
     run_node,
     stamp_to_ns,
@@ -101,8 +101,9 @@ class FinDrive(LifecycleSteppedNode):
         self.create_subscription(Bool, "/estop", self._on_estop_topic, COMMAND_QOS)
         self.create_service(Trigger, "~/estop", self._srv_estop)
         self.create_service(Trigger, "~/reset_estop", self._srv_reset)
-        self.wave_pub = self.create_publisher(DriveWaveform, "drive", DATA_QOS)
-        self.status_pub = self.create_publisher(DriveStatus, "drive_status", DATA_QOS)
+        self.wave_pub = self.create_publisher(DriveWaveform, "drive", graph_qos(self.lockstep))
+        self.status_pub = self.create_publisher(DriveStatus, "drive_status",
+                                                  graph_qos(self.lockstep))
         self.start_stepping()
         if self.p["autostart"]:
             self.trigger_configure()

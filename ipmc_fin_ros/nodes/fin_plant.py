@@ -5,9 +5,11 @@ drive waveform the amplifier applies (``drive``, ``ipmc_fin_msgs/DriveWaveform``
 forward speed (``/vehicle/odom``), and publishes
 
 * ``state`` (``ipmc_fin_msgs/FinState``), one per ``state_period`` (default 10 ms, i.e. ten per
-  100 ms tick, published together at the tick, each stamped with its own sample time): the
-  instantaneous drive voltage, tip deflection, flapping angle, thrust... at that instant, plus the
-  thrust averaged over the sample period;
+  100 ms tick, each stamped with its own sample time): the instantaneous drive voltage, tip
+  deflection, flapping angle, thrust... at that instant, plus the thrust averaged over the sample
+  period. In lockstep a tick's samples leave together at the tick; in real time they are paced
+  over the following tick, one per sample period of wall time, as a sensor would stream them
+  (:class:`ipmc_fin_ros.sim.plant_logic.SamplePacer`);
 * ``wrench`` (``geometry_msgs/WrenchStamped``, frame ``fin_<side>_link``), one per tick: the
   hydrodynamic force averaged over the tick and its moment about the fin root.
 
@@ -22,6 +24,7 @@ rebuilt with the new value and keeps its modal state, so the drive sees its reso
 from __future__ import annotations
 
 import math
+import time
 from typing import Any
 
 import numpy as np
@@ -31,16 +34,21 @@ from ipmc_fin_msgs.msg import DriveWaveform, FinState
 from nav_msgs.msg import Odometry
 
 from ipmc_fin_ros.nodes.common import (
-    DATA_QOS,
     SpecParameters,
     SteppedNode,
     diagnostic_status,
+    graph_qos,
     header,
     run_node,
 )
 from ipmc_fin_ros.params import FIN_PLANT
 from ipmc_fin_ros.physics import FinSimulator, load_design
-from ipmc_fin_ros.sim.plant_logic import SineSource, fin_wrench, samples_per_tick
+from ipmc_fin_ros.sim.plant_logic import (
+    SamplePacer,
+    SineSource,
+    fin_wrench,
+    samples_per_tick,
+)
 
 
 class FinPlant(SteppedNode):
@@ -74,8 +82,15 @@ class FinPlant(SteppedNode):
         self.add_input(DriveWaveform, "drive")
         if self.p["use_vehicle_speed"]:
             self.add_input(Odometry, "/vehicle/odom")
-        self.state_pub = self.create_publisher(FinState, "state", DATA_QOS)
-        self.wrench_pub = self.create_publisher(WrenchStamped, "wrench", DATA_QOS)
+        self.state_pub = self.create_publisher(FinState, "state", graph_qos(self.lockstep))
+        self.pacer = SamplePacer()
+        self._pace_timer = None
+        if not self.lockstep and self.samples > 1:
+            self._pace_timer = self.create_timer(self.state_period, self._pace,
+                                                 clock=self._steady)
+            self._pace_timer.cancel()
+        self.wrench_pub = self.create_publisher(WrenchStamped, "wrench",
+                                                 graph_qos(self.lockstep))
         self.start_stepping()
         self.get_logger().info(
             f"fin {self.side}: design {self.design.name}, physics dt {self.dt * 1e3:g} ms, "
@@ -166,6 +181,7 @@ class FinPlant(SteppedNode):
 
         # the samples in stamp order, the tick's own last: a lockstep reader takes the one
         # stamped with the tick as "the burst is complete" (see ipmc_fin_ros.sim.lockstep)
+        burst = []
         for j, t_ns in enumerate(stamps):
             r = {k: v[j] for k, v in cols.items()}
             st = FinState(header=header(t_ns, self.frame_id))
@@ -182,7 +198,16 @@ class FinPlant(SteppedNode):
             st.hydrodynamic_power = r["power"]
             st.mean_thrust = r["mean_thrust"]
             st.forward_speed = self.speed
-            self.state_pub.publish(st)
+            burst.append(st)
+        if self._pace_timer is None:
+            for st in burst:
+                self.state_pub.publish(st)
+        else:
+            for st in self.pacer.on_tick(time.monotonic(), burst):
+                self.state_pub.publish(st)
+            if self.pacer.pending:
+                self._pace_timer.timer_period_ns = max(100_000, int(self.pacer.spacing * 1e9))
+                self._pace_timer.reset()
 
         w = WrenchStamped(header=header(stamp_ns, self.frame_id))
         wr = fin_wrench(self.side, thrust_mean, lift_mean, moment, radius)
@@ -193,6 +218,12 @@ class FinPlant(SteppedNode):
 
         if self.step_index % max(1, int(round(1.0 / self.step_period))) == 0:
             self._diagnostics(stamp_ns)
+
+    def _pace(self) -> None:
+        for st in self.pacer.due(time.monotonic()):
+            self.state_pub.publish(st)
+        if not self.pacer.pending and self._pace_timer is not None:
+            self._pace_timer.cancel()
 
     def _rebuild_sim(self, dt: float) -> FinSimulator:
         state = self.sim.get_state()

@@ -32,6 +32,7 @@ from ipmc_fin_ros.nodes.common import (
     SchemaChecked,
     SpecParameters,
     diagnostic_status,
+    graph_qos,
     header,
     make_executor,
     node_help,
@@ -56,12 +57,13 @@ class SimClock(SchemaChecked, Node):
         self.duration_ns = int(round(self.p["duration"] * 1e9))
         self.mission = Mission(self.p["mission"], self.p["mission_amplitude"],
                                self.p["mission_frequency"], self.p["mission_turn_ratio"])
-        self.clock_pub = self.create_publisher(ClockMsg, "/clock", CLOCK_QOS)
+        qos = CLOCK_QOS if self.rtf == 0.0 else graph_qos(False)
+        self.clock_pub = self.create_publisher(ClockMsg, "/clock", qos)
         self.cmd_pubs = {}
         if self.mission.kind != "none":
             for side in self.p["mission_fins"]:
                 self.cmd_pubs[side] = self.create_publisher(
-                    FinCommand, f"/fin/{side}/command", DATA_QOS)   # drives read history
+                    FinCommand, f"/fin/{side}/command", qos)   # lockstep: drives read history
         self.create_subscription(StepDone, "/sim/step_done", self._on_done, DATA_QOS)
         self.step_period = self.p["step_period"]
         self.conductor = ClockConductor(self.step_ns, self.rtf, self.participants, self.observers,

@@ -22,11 +22,11 @@ from nav_msgs.msg import Odometry
 from tf2_msgs.msg import TFMessage
 
 from ipmc_fin_ros.nodes.common import (
-    DATA_QOS,
     LATCHED_QOS,
     SpecParameters,
     SteppedNode,
     diagnostic_status,
+    graph_qos,
     header,
     run_node,
 )
@@ -53,8 +53,8 @@ class VehicleDynamics(SteppedNode):
         self.bad_wrenches = 0
         for side in self.fins:
             self.add_input(WrenchStamped, f"/fin/{side}/wrench")
-        self.odom_pub = self.create_publisher(Odometry, "odom", DATA_QOS)
-        self.tf_pub = self.create_publisher(TFMessage, "/tf", DATA_QOS)
+        self.odom_pub = self.create_publisher(Odometry, "odom", graph_qos(self.lockstep))
+        self.tf_pub = self.create_publisher(TFMessage, "/tf", graph_qos(self.lockstep))
         self.tf_static_pub = self.create_publisher(TFMessage, "/tf_static", LATCHED_QOS)
         if self.p["publish_tf"]:
             self._publish_static()

@@ -7,7 +7,9 @@ these and publishes the results.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -44,6 +46,76 @@ def samples_per_tick(step_period: float, state_period: float) -> int:
                                           f"step_period {step_period:g} s into whole samples "
                                           f"(e.g. {step_period / k:g} s)")
     return n
+
+
+@dataclass
+class SamplePacer:
+    """Spread a tick's burst of samples over the following tick, in wall time (real-time mode).
+
+    A plant computes a tick's ``n`` samples at once. In lockstep it publishes them together (the
+    burst is the protocol). In real time a sensor would deliver them one per sample period, and
+    tools that subscribe with a shallow best-effort queue (``ros2 topic hz`` uses depth 5) lose
+    part of a burst of ten. So the first sample leaves at the tick and sample ``i`` at
+    ``i * fraction * interval / n`` after it, where ``interval`` is the wall time between the last
+    two ticks (which covers any real-time factor). The samples stay in stamp order, each is
+    published once, and a burst never waits past the next tick: whatever is left goes out then,
+    before the new one.
+
+    Parameters
+    ----------
+    fraction : float
+        Share of the tick interval the burst is spread over (0 < fraction <= 1).
+
+    Examples
+    --------
+    >>> p = SamplePacer(fraction=0.8)
+    >>> p.on_tick(0.0, ["a0", "a1"])       # first tick: no interval known yet, all at once
+    ['a0', 'a1']
+    >>> p.on_tick(0.1, ["b0", "b1", "b2", "b3"])
+    ['b0']
+    >>> round(p.spacing, 6)
+    0.02
+    >>> p.due(0.125), p.due(0.2)
+    (['b1'], ['b2', 'b3'])
+    """
+
+    fraction: float = 0.8
+    spacing: float = 0.0
+    _queue: deque[tuple[float, Any]] = field(default_factory=deque)
+    _last_tick: float | None = None
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.fraction <= 1.0:
+            raise ValueError(f"fraction must be in (0, 1], got {self.fraction}")
+
+    def on_tick(self, now: float, items: list[Any]) -> list[Any]:
+        """Start pacing the burst ``items`` at wall time ``now`` [s]; return what to send now."""
+        out = [item for _, item in self._queue]
+        self._queue.clear()
+        interval = None if self._last_tick is None else now - self._last_tick
+        self._last_tick = now
+        if not items:
+            return out
+        if interval is None or interval <= 0.0 or len(items) == 1:
+            self.spacing = 0.0
+            return out + list(items)
+        self.spacing = self.fraction * interval / len(items)
+        for i, item in enumerate(items[1:], start=1):
+            self._queue.append((now + i * self.spacing, item))
+        return out + [items[0]]
+
+    def due(self, now: float) -> list[Any]:
+        """Samples whose time has come at wall time ``now`` [s] (a quarter spacing early is due)."""
+        out = []
+        slack = 0.25 * self.spacing
+        while self._queue and self._queue[0][0] <= now + slack:
+            out.append(self._queue.popleft()[1])
+        return out
+
+    @property
+    def pending(self) -> int:
+        """Samples still waiting."""
+        return len(self._queue)
 
 
 @dataclass

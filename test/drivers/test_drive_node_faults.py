@@ -69,7 +69,8 @@ class Harness:
         self.estop_pub = n.create_publisher(Bool, "/fin/left/estop", COMMAND_QOS)
         self.wave: DriveWaveform | None = None
         self.driver_diag: tuple[int, str, dict[str, str]] | None = None
-        n.create_subscription(DriveWaveform, "/fin/left/drive", self._on_wave, DATA_QOS)
+        # as a user would subscribe (ROS default QoS): the real-time graph writes volatile
+        n.create_subscription(DriveWaveform, "/fin/left/drive", self._on_wave, 10)
         n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 50)
         self.reset_cli = n.create_client(Trigger, "/fin/left/fin_drive/reset_estop")
         self.lifecycle_cli = n.create_client(ChangeState, "/fin/left/fin_drive/change_state")

@@ -44,7 +44,7 @@ from test_drive_node_faults import (  # noqa: E402
 )
 
 from ipmc_fin_ros.drive_core import MAX_COMMAND_AMPLITUDE  # noqa: E402
-from ipmc_fin_ros.nodes.common import COMMAND_QOS, DATA_QOS  # noqa: E402
+from ipmc_fin_ros.nodes.common import COMMAND_QOS  # noqa: E402
 from ipmc_fin_ros.testing import ScpiEmulator  # noqa: E402
 
 NS = "/fin/left/fin_drive"
@@ -71,7 +71,7 @@ class NodeHarness(Harness):
         n = self.node
         self.status: DriveStatus | None = None
         self.diags: dict[str, Diag] = {}
-        n.create_subscription(DriveStatus, "/fin/left/drive_status", self._on_status, DATA_QOS)
+        n.create_subscription(DriveStatus, "/fin/left/drive_status", self._on_status, 10)
         n.create_subscription(DiagnosticArray, "/diagnostics", self._on_all_diag, 50)
         self.vehicle_estop_pub = n.create_publisher(Bool, "/estop", COMMAND_QOS)
         self.estop_cli = n.create_client(Trigger, f"{NS}/estop")

@@ -1,4 +1,4 @@
-"""fin_plant's pure logic: phase-continuous sine source and the fin wrench (r x F)."""
+"""fin_plant's pure logic: phase-continuous sine source, the fin wrench (r x F), sample pacing."""
 
 import math
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ipmc_fin_ros.errors import ConfigError
-from ipmc_fin_ros.sim.plant_logic import SineSource, fin_wrench, samples_per_tick
+from ipmc_fin_ros.sim.plant_logic import SamplePacer, SineSource, fin_wrench, samples_per_tick
 
 
 def test_sine_is_phase_continuous_across_blocks_and_frequency_changes():
@@ -57,3 +57,34 @@ def test_samples_per_tick_refuses_what_does_not_divide_and_proposes_a_period(tic
     # the proposed period divides the tick
     proposed = float(str(exc.value).split("(e.g. ")[1].split(" s)")[0])
     assert samples_per_tick(tick, proposed) >= 1
+
+
+def test_sample_pacer_streams_each_burst_over_the_next_tick_in_order():
+    p = SamplePacer(fraction=0.8)
+    assert p.on_tick(10.0, list(range(10))) == list(range(10))   # no interval known yet
+    sent, t = [], 10.1
+    sent += p.on_tick(t, list(range(10, 20)))
+    assert sent == [10] and p.spacing == pytest.approx(0.008)
+    # a timer firing every spacing releases one sample each time, the last at 72 ms
+    times = []
+    while p.pending:
+        t += p.spacing
+        out = p.due(t)
+        sent += out
+        times += [t] * len(out)
+    assert sent == list(range(10, 20))
+    assert times[-1] - 10.1 == pytest.approx(0.072)
+
+
+def test_sample_pacer_follows_the_tick_interval_and_never_holds_a_burst_past_a_tick():
+    p = SamplePacer(fraction=0.8)
+    p.on_tick(0.0, ["x"])
+    p.on_tick(0.05, list("abcde"))          # real-time factor 2: ticks 50 ms apart
+    assert p.spacing == pytest.approx(0.008)
+    assert p.due(0.0581) == ["b"]
+    # the next tick comes before the rest left (a stalled timer): they go first, in order
+    assert p.on_tick(0.1, list("fgh")) == ["c", "d", "e", "f"]
+    assert p.due(1.0) == ["g", "h"] and p.pending == 0
+    assert p.on_tick(1.1, ["single"]) == ["single"]        # one sample per tick: no pacing
+    with pytest.raises(ValueError):
+        SamplePacer(fraction=0.0)
