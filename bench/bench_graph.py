@@ -44,7 +44,8 @@ def line(label: str, s: dict) -> str:
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--duration", type=float, default=60.0)
-    ap.add_argument("--rt-duration", type=float, default=20.0)
+    ap.add_argument("--rt-duration", type=float, default=20.0,
+                    help="simulated seconds of the real-time run (0: skip it)")
     ap.add_argument("--ticks", default="0.05,0.01",
                     help="shorter ticks to compare [s], comma-separated ('' for none)")
     a = ap.parse_args()
@@ -60,6 +61,8 @@ def main() -> int:
     for tick in [float(t) for t in a.ticks.split(",") if t.strip()]:
         print(line(f"tick {tick:g} s", run("--duration", str(a.duration), "--real-time-factor",
                                            "0", "--step", str(tick))))
+    if a.rt_duration <= 0:
+        return 0
     rt = run("--duration", str(a.rt_duration), "--real-time-factor", "1")
     ticks = rt["clock"].get("ticks", float("nan"))
     ticks = f"{ticks:.0f}" if math.isfinite(ticks) else "?"
