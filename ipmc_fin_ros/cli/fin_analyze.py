@@ -45,7 +45,7 @@ def _text_report(s: dict[str, Any]) -> str:
     lines.append("topics:")
     for name, t in s["topics"].items():
         lines.append(f"  {name:28s} {t['type']:38s} {t['messages']:8d}  "
-                     f"{_fmt(t['rate_hz'], 'Hz')}")
+                     f"{_fmt(t['rate_hz'], 'Hz'):>10s}  ({t.get('time_base', '')})")
     for side, fin in s["fins"].items():
         lines.append(f"fin {side}:")
         lines.append(f"  locked: {_fmt(fin.get('locked'))}, at t = "

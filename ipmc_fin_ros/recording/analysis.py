@@ -107,6 +107,22 @@ class Recording:
         """Return whether the name is present."""
         return topic in self.topics
 
+    def sim_time(self, log_time: np.ndarray) -> np.ndarray | None:
+        """Simulated time [s] at the given receive times [s], from the recorded ``/clock``.
+
+        Interpolates between the receive times of the ``/clock`` messages and the times they
+        carry (held at the ends). ``None`` without at least two ``/clock`` messages. This puts
+        topics without a header stamp (``/tf``, ``/rosout``...) on the graph's clock, which in a
+        lockstep run runs many times faster than the recorder's wall clock.
+        """
+        clock = self.topics.get("/clock")
+        if clock is None or len(clock) < 2 or "clock.sec" not in clock.fields:
+            return None
+        t_sim = clock.fields["clock.sec"] + 1e-9 * clock.fields["clock.nanosec"]
+        order = np.argsort(clock.log_time, kind="stable")
+        t_log, t_sim = clock.log_time[order], np.maximum.accumulate(t_sim[order])
+        return np.asarray(np.interp(log_time, t_log, t_sim), dtype=float)
+
 
 def _column(values: list[Any]) -> np.ndarray:
     if not values:
@@ -408,7 +424,8 @@ def summarize(rec: Recording) -> dict[str, Any]:
     Returns
     -------
     dict
-        ``file`` (recovery report), ``topics`` (type, count, rate [Hz]), ``fins`` (per side:
+        ``file`` (recovery report), ``topics`` (type, count, rate [Hz] and the time it is
+        measured in: ``header.stamp``, ``/clock`` or ``log time``), ``fins`` (per side:
         ``locked_frequency_hz``, ``lock_time_s``, ``flapping_amplitude_rad``/``_deg``,
         ``mean_thrust_n``, ``mean_electrical_power_w``, ...), ``vehicle`` (``distance_m``,
         speeds [m/s], headings [deg]) and ``diagnostics`` (status counts per level).
@@ -416,12 +433,21 @@ def summarize(rec: Recording) -> dict[str, Any]:
     rep = rec.report
     topics: dict[str, Any] = {}
     for name, td in sorted(rec.topics.items()):
-        t = td.t
-        dur = float(t[-1] - t[0]) if len(td) > 1 else 0.0
+        # time base of the rate: the header stamp, else the recorded /clock (simulated time),
+        # else the receive time
+        t, base = td.stamp, "header.stamp"
+        if t is None and name == "/clock" and "clock.sec" in td.fields:
+            t, base = td.fields["clock.sec"] + 1e-9 * td.fields["clock.nanosec"], "/clock"
+        if t is None:
+            t, base = rec.sim_time(td.log_time), "/clock"
+        if t is None:
+            t, base = td.log_time, "log time"
+        dur = float(np.max(t) - np.min(t)) if len(td) > 1 else 0.0
         topics[name] = {
             "type": td.type_name,
             "messages": len(td),
             "rate_hz": (len(td) - 1) / dur if dur > 0 else None,
+            "time_base": base,
             "decode_errors": td.decode_errors,
         }
     out: dict[str, Any] = {

@@ -117,6 +117,42 @@ def test_summary_matches_analytic_values(synthetic: Path) -> None:
     assert s["topics"]["/fin/left/state"]["rate_hz"] == pytest.approx(FS)
 
 
+def _stamp_clock(c, t: float) -> None:
+    c.clock.sec, c.clock.nanosec = divmod(int(round(t * 1e9)), 1_000_000_000)
+
+
+def _unstamped_recording(path: Path, with_clock: bool) -> Path:
+    """/tf at 20 Hz of simulated time, recorded 8x faster than real time, /clock at 10 Hz."""
+    from rosgraph_msgs.msg import Clock
+    from tf2_msgs.msg import TFMessage
+
+    w = BagWriter(path)
+    tf = w.add_topic("/tf", "tf2_msgs/msg/TFMessage", [QosSpec()])
+    clock = w.add_topic("/clock", "rosgraph_msgs/msg/Clock", [QosSpec()]) if with_clock else None
+    wall0, speedup = 1_800_000_000_000_000_000, 8.0
+    for i in range(201):                 # 0 .. 10 s simulated, every 50 ms
+        t = 0.05 * i
+        log = wall0 + int(round(t / speedup * 1e9))
+        w.write(tf, serialize_message(TFMessage()), log, log)
+        if clock is not None and i % 2 == 0:
+            c = Clock()
+            _stamp_clock(c, t)
+            w.write(clock, serialize_message(c), log, log)
+    w.close()
+    return path
+
+
+def test_rates_of_unstamped_topics_use_the_recorded_clock(tmp_path: Path) -> None:
+    s = summarize(load_recording(_unstamped_recording(tmp_path / "c.mcap", True)))
+    assert s["topics"]["/tf"]["time_base"] == "/clock"
+    assert s["topics"]["/tf"]["rate_hz"] == pytest.approx(20.0, rel=1e-6)
+    assert s["topics"]["/clock"]["rate_hz"] == pytest.approx(10.0, rel=1e-6)
+    # without /clock only the receive time is left: the rate is the wall-clock one, and says so
+    s = summarize(load_recording(_unstamped_recording(tmp_path / "n.mcap", False)))
+    assert s["topics"]["/tf"]["time_base"] == "log time"
+    assert s["topics"]["/tf"]["rate_hz"] == pytest.approx(160.0, rel=1e-6)
+
+
 def test_cli_json_plots_csv(synthetic: Path, tmp_path: Path, capsys) -> None:
     out = tmp_path / "out"
     assert fin_analyze.main([str(synthetic), "--json", "--out", str(out)]) == 0
