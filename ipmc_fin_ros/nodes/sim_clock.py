@@ -108,13 +108,14 @@ class SimClock(SchemaChecked, Node):
                                            frequency=float(c.frequency)))
             self.clock_pub.publish(ClockMsg(clock=ns_to_stamp(t_ns)))
         if self.conductor.finished and not self.finished:
-            self._finish()
+            self.finish()
 
-    def _finish(self) -> None:
+    def finish(self, how: str = "done") -> None:
+        """Log the run's figures (``how``: why it ended) and publish the final diagnostics."""
         self.finished = True
         st = self.conductor.stats(time.monotonic())
         self.get_logger().info(
-            f"done: {st['sim_time_s']:.3f} s simulated in {st['wall_time_s']:.3f} s wall "
+            f"{how}: {st['sim_time_s']:.3f} s simulated in {st['wall_time_s']:.3f} s wall "
             f"(x{st['real_time_factor_achieved']:.2f}), overruns {st['step_overruns']:.0f}, "
             f"tick completion lateness p50 {st['lateness_p50_ms']:.2f} ms "
             f"p99 {st['lateness_p99_ms']:.2f} ms")
@@ -192,7 +193,9 @@ def main(args: list[str] | None = None) -> int:
         ex.add_node(node)
         while rclpy.ok() and stop["sig"] is None and not node.finished:
             ex.spin_once(timeout_sec=0.05)
-        if node.finished:
+        if not node.finished and stop["sig"] is not None:
+            node.finish(f"stopped by {signal.Signals(stop['sig']).name}")
+        elif node.finished:
             # give the final diagnostics a moment to leave
             end = time.monotonic() + 0.3
             while time.monotonic() < end:
