@@ -69,7 +69,9 @@ class Monitor(Node):
         self.create_subscription(Odometry, "/vehicle/odom", self._on_odom, data_qos, raw=True)
         self.clock_stats: dict[str, str] = {}
         self.diagnostics: dict[str, dict[str, Any]] = {}
-        self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 50)
+        # deep: in lockstep every node's diagnostics arrive in bursts, many times a wall second
+        self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag,
+                                 graph_qos(False))
 
     # -- discovery --------------------------------------------------------------------------
     def graph_ready(self, recorder: bool) -> bool:

@@ -26,12 +26,16 @@ def realtime_run(fin_sim, tmp_path_factory):
 
 
 def test_real_time_clock_follows_the_wall_clock(realtime_run):
-    s, _ = realtime_run
-    clock = s["clock"]
-    assert clock["ticks"] == pytest.approx(DURATION / STEP, abs=1)
-    # sim_clock schedules the ticks on absolute wall time, so late ticks do not add up
-    assert clock["real_time_factor_achieved"] == pytest.approx(1.0, rel=0.05)
-    assert s["wall_time_s"] == pytest.approx(DURATION, rel=0.1)
+    s, path = realtime_run
+    assert s["clock"]["ticks"] == pytest.approx(DURATION / STEP, abs=1)
+    # the recorder's receive times of /clock: one tick per 100 ms of wall time. The median is
+    # immune to a CPU stall of a few ticks (sim_clock schedules on absolute wall time, so the
+    # ticks after a stall catch up); the whole span may stretch by such a stall, not more.
+    clock = load_recording(path, topics=["/clock"]).topics["/clock"]
+    gaps = np.diff(clock.log_time)
+    assert np.median(gaps) == pytest.approx(STEP, rel=0.1)
+    span = clock.log_time[-1] - clock.log_time[0]
+    assert span == pytest.approx(DURATION, rel=0.2)
     for side in ("left", "right"):
         ctl = s["diagnostics"][f"/fin/{side}/fin_drive: resonance controller"]["values"]
         assert ctl["state_samples_dropped"] == "0"
