@@ -19,7 +19,6 @@ from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from ipmc_fin_ros.nodes.common import (
-    CLOCK_QOS,
     DATA_QOS,
     graph_qos,
     parameter_value,
@@ -35,7 +34,6 @@ class Monitor(Node):
                  lockstep: bool = True) -> None:
         super().__init__("fin_sim_monitor")
         data_qos = graph_qos(lockstep)     # must match the writers' durability (see graph_qos)
-        clock_qos = CLOCK_QOS if lockstep else data_qos
         self.sides = list(sides)
         self.sim_time = 0.0
         self.first_tick_wall: float | None = None
@@ -59,7 +57,7 @@ class Monitor(Node):
             node: self.create_client(SetParameters, f"{node}/set_parameters")
             for node in {e[1] for e in self.events}}
         self._ready_pub: Any = None
-        self.create_subscription(ClockMsg, "/clock", self._on_clock, clock_qos)
+        self.create_subscription(ClockMsg, "/clock", self._on_clock, data_qos)
         for s in sides:
             self.create_subscription(FinState, f"/fin/{s}/state",
                                      lambda raw, side=s: self._on_state(side, raw), data_qos,
@@ -151,13 +149,10 @@ class Monitor(Node):
             if st.name.startswith("sim_clock"):
                 self.clock_stats = values
             level = st.level[0] if isinstance(st.level, (bytes, bytearray)) else int(st.level)
-            rec = self.diagnostics.get(st.name)
-            worst = max(level, rec["worst_level"]) if rec else level
-            worst_msg = st.message if not rec or level >= rec["worst_level"] else \
-                rec["worst_message"]
-            self.diagnostics[st.name] = {"level": level, "message": st.message, "values": values,
-                                         "worst_level": worst, "worst_message": worst_msg,
-                                         "count": (rec["count"] + 1) if rec else 1}
+            rec = self.diagnostics.setdefault(st.name, {"worst_level": -1, "count": 0})
+            if level >= rec["worst_level"]:
+                rec["worst_level"], rec["worst_message"] = level, st.message
+            rec.update(level=level, message=st.message, values=values, count=rec["count"] + 1)
 
     # The graph's messages are hashed and kept as bytes while the run goes on and decoded only
     # when the summary is made: the monitor shares two cores with six nodes in lockstep.

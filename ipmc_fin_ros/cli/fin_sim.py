@@ -392,6 +392,8 @@ def _print_summary(s: dict[str, Any]) -> None:
     print(f"  vehicle: final speed {v['final_speed_m_s'] * 100:.2f} cm/s, distance "
           f"{v['distance_m'] * 100:.1f} cm, yaw {math.degrees(v['final_yaw_rad']):.1f} deg, "
           f"yaw rate {math.degrees(v['mean_yaw_rate_rad_s']):.3f} deg/s")
+    from ipmc_fin_ros.recording.analysis import DIAGNOSTIC_LEVELS
+
     diags = s.get("diagnostics", {})
     not_ok = {n: d for n, d in diags.items() if d["worst_level"] > 0}
     if not diags:
@@ -399,7 +401,7 @@ def _print_summary(s: dict[str, Any]) -> None:
     elif not not_ok:
         print(f"  diagnostics: {len(diags)} statuses, all OK throughout")
     for name, d in sorted(not_ok.items()):
-        level = {1: "WARN", 2: "ERROR", 3: "STALE"}.get(d["worst_level"], str(d["worst_level"]))
+        level = DIAGNOSTIC_LEVELS.get(d["worst_level"], str(d["worst_level"]))
         now = "" if d["level"] == d["worst_level"] else f"; at the end: {d['message']}"
         print(f"  diagnostics: {name}: {level} {d['worst_message']}{now}")
     if "recording" in s:

@@ -53,12 +53,12 @@ BATCH_HISTORY = 4096   # messages a batch input keeps between two steps
 DATA_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
-# Inputs of a stepped node in real-time mode: volatile, so that any publisher matches (a user's
-# node with the ROS default QoS, hardware sensing); in lockstep the graph is ours and inputs use
-# DATA_QOS to receive the writers' history.
-REALTIME_INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                                reliability=ReliabilityPolicy.RELIABLE,
-                                durability=DurabilityPolicy.VOLATILE)
+# The graph's writers and readers in real-time mode (see graph_qos): volatile, so that any
+# publisher matches a stepped node's inputs (a user's node with the ROS default QoS, hardware
+# sensing) and late subscribers get live data; in lockstep the graph is ours and uses DATA_QOS.
+REALTIME_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
 # Commands from users or the mission: the ROS default (reliable, volatile) so any publisher matches.
 COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
                          reliability=ReliabilityPolicy.RELIABLE,
@@ -82,7 +82,7 @@ def graph_qos(lockstep: bool) -> QoSProfile:
     durability, would otherwise first get up to ``depth`` old messages; in real time nothing
     waits for a particular message (commands repeat every tick), so there is no race to cover.
     """
-    return DATA_QOS if lockstep else REALTIME_INPUT_QOS
+    return DATA_QOS if lockstep else REALTIME_QOS
 
 
 def stamp_to_ns(stamp: TimeMsg) -> int:
@@ -306,10 +306,10 @@ class SteppedNode(SchemaChecked, Node):
 
         With ``batch`` the step gets the list of every message since the previous step (a
         stream published several times per tick, see :mod:`ipmc_fin_ros.sim.lockstep`). The
-        default QoS is ``DATA_QOS`` in lockstep and ``REALTIME_INPUT_QOS`` in real time.
+        default QoS is :func:`graph_qos` of the mode.
         """
         if qos is None:
-            qos = DATA_QOS if self.lockstep else REALTIME_INPUT_QOS
+            qos = graph_qos(self.lockstep)
         # A batch input holds every message between two steps: 4096 covers a 40 kHz sensor at
         # the default 100 ms tick; beyond that the oldest are dropped and counted.
         channel = InputChannel(topic, required=required, batch=batch,
@@ -329,8 +329,8 @@ class SteppedNode(SchemaChecked, Node):
     def start_stepping(self) -> None:
         """Finish wiring: subscribe to ``/clock`` (call at the end of the subclass constructor)."""
         self._sync = StepSynchronizer(self._channels, lockstep=self.lockstep)
-        self._clock_sub = self.create_subscription(
-            ClockMsg, "/clock", self._on_clock, CLOCK_QOS if self.lockstep else REALTIME_INPUT_QOS)
+        self._clock_sub = self.create_subscription(ClockMsg, "/clock", self._on_clock,
+                                                   graph_qos(self.lockstep))
 
     # -- protocol -----------------------------------------------------------------------------
     def inputs_matched(self) -> bool:

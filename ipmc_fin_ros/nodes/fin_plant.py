@@ -199,15 +199,12 @@ class FinPlant(SteppedNode):
             st.mean_thrust = r["mean_thrust"]
             st.forward_speed = self.speed
             burst.append(st)
-        if self._pace_timer is None:
-            for st in burst:
-                self.state_pub.publish(st)
-        else:
-            for st in self.pacer.on_tick(time.monotonic(), burst):
-                self.state_pub.publish(st)
-            if self.pacer.pending:
-                self._pace_timer.timer_period_ns = max(100_000, int(self.pacer.spacing * 1e9))
-                self._pace_timer.reset()
+        paced = self._pace_timer is not None
+        for st in self.pacer.on_tick(time.monotonic(), burst) if paced else burst:
+            self.state_pub.publish(st)
+        if paced and self.pacer.pending:
+            self._pace_timer.timer_period_ns = max(100_000, int(self.pacer.spacing * 1e9))
+            self._pace_timer.reset()
 
         w = WrenchStamped(header=header(stamp_ns, self.frame_id))
         wr = fin_wrench(self.side, thrust_mean, lift_mean, moment, radius)
@@ -222,7 +219,7 @@ class FinPlant(SteppedNode):
     def _pace(self) -> None:
         for st in self.pacer.due(time.monotonic()):
             self.state_pub.publish(st)
-        if not self.pacer.pending and self._pace_timer is not None:
+        if not self.pacer.pending:
             self._pace_timer.cancel()
 
     def _rebuild_sim(self, dt: float) -> FinSimulator:

@@ -26,7 +26,6 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from ipmc_fin_ros.nodes.common import (
-    CLOCK_QOS,
     DATA_QOS,
     STEADY,
     SchemaChecked,
@@ -57,7 +56,7 @@ class SimClock(SchemaChecked, Node):
         self.duration_ns = int(round(self.p["duration"] * 1e9))
         self.mission = Mission(self.p["mission"], self.p["mission_amplitude"],
                                self.p["mission_frequency"], self.p["mission_turn_ratio"])
-        qos = CLOCK_QOS if self.rtf == 0.0 else graph_qos(False)
+        qos = graph_qos(self.rtf == 0.0)
         self.clock_pub = self.create_publisher(ClockMsg, "/clock", qos)
         self.cmd_pubs = {}
         if self.mission.kind != "none":

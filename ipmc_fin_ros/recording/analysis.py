@@ -32,6 +32,9 @@ import numpy as np
 from .cdr import CdrError, TypeDecoder, decode_many
 from .reader import McapBag, ReadReport
 
+# diagnostic_msgs/DiagnosticStatus levels
+DIAGNOSTIC_LEVELS = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
+
 _FIN_RE = re.compile(r"^/fin/([A-Za-z0-9_]+)/([A-Za-z0-9_/]+)$")
 
 
@@ -467,7 +470,7 @@ def summarize(rec: Recording) -> dict[str, Any]:
         out["vehicle"] = _vehicle_summary(odom)
     diag = rec.topics.get("/diagnostics")
     if diag is not None and len(diag) and "status" in diag.fields:
-        names = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
+        names = DIAGNOSTIC_LEVELS
         counts: dict[str, int] = {}
         worst: dict[str, str] = {}
         for statuses in diag["status"]:

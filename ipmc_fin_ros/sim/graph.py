@@ -166,13 +166,10 @@ def build_graph(*, design: str, duration: float, real_time_factor: float,
         schema = SCHEMAS[proc.executable]
         try:
             proc.params = validate_all(schema, merged)
+            if proc.executable == "fin_plant":
+                samples_per_tick(proc.params["step_period"], proc.params["state_period"])
         except ConfigError as exc:
             raise ConfigError(f"{proc.fqn}.{exc.field}", exc.reason) from None
-        if proc.executable == "fin_plant":
-            try:
-                samples_per_tick(proc.params["step_period"], proc.params["state_period"])
-            except ConfigError as exc:
-                raise ConfigError(f"{proc.fqn}.{exc.field}", exc.reason) from None
         if proc.executable != "sim_clock":
             proc.params["use_sim_time"] = True
     return procs

@@ -148,15 +148,14 @@ class StepSynchronizer:
             stamp = self.pending[0]
             prev = self.last_stamp
             inputs: dict[str, Any]
-            if prev is None:
+            if not self.lockstep:  # real time: whatever is newest
+                inputs = {n: (c.take_batch(None) if c.batch else c.latest)
+                          for n, c in self.channels.items()}
+            elif prev is None:
                 # the first tick starts from the initial state: in lockstep no input is used
                 # (whether a peer's first output has arrived yet is a race)
-                if self.lockstep:
-                    inputs = {n: ([] if c.batch else None) for n, c in self.channels.items()}
-                else:
-                    inputs = {n: (c.take_batch(None) if c.batch else c.latest)
-                              for n, c in self.channels.items()}
-            elif self.lockstep:
+                inputs = {n: ([] if c.batch else None) for n, c in self.channels.items()}
+            else:
                 if any(c.required and c.get(prev) is None for c in self.channels.values()):
                     return ready
                 inputs = {}
@@ -166,9 +165,6 @@ class StepSynchronizer:
                     else:
                         m = c.get(prev)
                         inputs[n] = m if m is not None else c.latest
-            else:
-                inputs = {n: (c.take_batch(None) if c.batch else c.latest)
-                          for n, c in self.channels.items()}
             self.pending.popleft()
             self.last_stamp = stamp
             self.steps += 1

@@ -11,7 +11,6 @@ import json
 import signal
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -20,6 +19,7 @@ import pytest
 from ipmc_fin_ros.recording import load_recording
 
 rclpy = pytest.importorskip("rclpy")
+from ros_helpers import SpinningNode  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
@@ -27,32 +27,16 @@ NODE_LOGS = ("fin_left_fin_plant", "fin_right_fin_plant", "fin_left_fin_drive",
              "fin_right_fin_drive", "vehicle_vehicle_dynamics", "sim_clock")
 
 
-class _ClockWatch:
+class _ClockWatch(SpinningNode):
     """Latest /clock [s] seen on a domain (a subscriber in this process)."""
 
     def __init__(self, domain: int) -> None:
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx, domain_id=domain)
-        self.node = rclpy.create_node("interrupt_check", context=self.ctx)
+        super().__init__("interrupt_check", domain)
         self.t = 0.0
         self.node.create_subscription(
             Clock, "/clock", lambda m: setattr(self, "t", m.clock.sec + 1e-9 * m.clock.nanosec),
             10)
-        self.ex = rclpy.executors.SingleThreadedExecutor(context=self.ctx)
-        self.ex.add_node(self.node)
-        self._stop = False
-        self.thread = threading.Thread(target=self._spin, daemon=True)
-        self.thread.start()
-
-    def _spin(self) -> None:
-        while not self._stop and self.ctx.ok():
-            self.ex.spin_once(timeout_sec=0.05)
-
-    def close(self) -> None:
-        self._stop = True
-        self.thread.join(timeout=5)
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.ctx)
+        self.start()
 
 
 @pytest.fixture(scope="module")

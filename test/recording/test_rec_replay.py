@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -18,6 +17,7 @@ rclpy = pytest.importorskip("rclpy")
 msgs = pytest.importorskip("ipmc_fin_msgs.msg")
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.serialization import serialize_message  # noqa: E402
+from ros_helpers import SpinningNode  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from std_msgs.msg import Header  # noqa: E402
 
@@ -47,11 +47,9 @@ def recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return path
 
 
-class _Sub:
+class _Sub(SpinningNode):
     def __init__(self, domain: int) -> None:
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx, domain_id=domain)
-        self.node = rclpy.create_node("replay_check", context=self.ctx)
+        super().__init__("replay_check", domain)
         qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         # /replay/a records the player's publish time (the DDS source timestamp, system clock):
         # that is what the player schedules, and it does not move when this process stalls.
@@ -67,21 +65,7 @@ class _Sub:
         self.node.create_subscription(
             Clock, "/clock",
             lambda m: self.clock.append(m.clock.sec * 1_000_000_000 + m.clock.nanosec), 10)
-        self.ex = rclpy.executors.SingleThreadedExecutor(context=self.ctx)
-        self.ex.add_node(self.node)
-        self._stop = False
-        self.thread = threading.Thread(target=self._spin, daemon=True)
-        self.thread.start()
-
-    def _spin(self) -> None:
-        while not self._stop and self.ctx.ok():
-            self.ex.spin_once(timeout_sec=0.05)
-
-    def close(self) -> None:
-        self._stop = True
-        self.thread.join(timeout=5)
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.ctx)
+        self.start()
 
 
 def _play(path: Path, domain: int, *args: str) -> subprocess.CompletedProcess:

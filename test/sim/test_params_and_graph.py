@@ -86,9 +86,15 @@ def test_graph_layers_files_and_command_line(tmp_path):
     assert back["/fin/left/fin_plant"]["ros__parameters"]["use_sim_time"] is True
 
 
-def test_graph_refuses_bad_value_naming_node_and_field(tmp_path):
+def _plant_file(tmp_path, **params):
+    """A user parameter file setting ``params`` for every fin_plant."""
     user = tmp_path / "u.yaml"
-    user.write_text(yaml.safe_dump({"fin_plant": {"ros__parameters": {"substeps": 0}}}))
+    user.write_text(yaml.safe_dump({"fin_plant": {"ros__parameters": params}}))
+    return user
+
+
+def test_graph_refuses_bad_value_naming_node_and_field(tmp_path):
+    user = _plant_file(tmp_path, substeps=0)
     with pytest.raises(ConfigError) as exc:
         build_graph(design="baseline", duration=1, real_time_factor=1, step_period=0.01,
                     params_files=[user])
@@ -97,8 +103,7 @@ def test_graph_refuses_bad_value_naming_node_and_field(tmp_path):
 
 
 def test_graph_refuses_a_sample_period_that_does_not_divide_the_tick(tmp_path):
-    user = tmp_path / "u.yaml"
-    user.write_text(yaml.safe_dump({"fin_plant": {"ros__parameters": {"state_period": 0.03}}}))
+    user = _plant_file(tmp_path, state_period=0.03)
     with pytest.raises(ConfigError) as exc:
         build_graph(design="baseline", duration=1, real_time_factor=0, step_period=0.1,
                     params_files=[user])
