@@ -102,6 +102,7 @@ setup(
     install_requires=[
         "numpy",
         "scipy",
+        "numba",
         "PyYAML",
         "matplotlib",
         "control",

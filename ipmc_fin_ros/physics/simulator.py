@@ -397,9 +397,10 @@ class FinSimulator:
     blade : bool
         Evaluate the blade-element forces (default). ``False`` returns NaN forces (structure only).
     jit : bool, optional
-        Step through the compiled kernels (:mod:`ipmc_fin_ros.physics._kernels`): None (default)
-        when they are available (numba installed, ``IPMC_FIN_NO_JIT`` unset), False for the numpy
-        reference. Both give the same results to rounding (tested to 1e-12).
+        Step through the compiled kernel (:mod:`ipmc_fin_ros.physics._kernels`) when it is
+        available (numba installed, ``IPMC_FIN_NO_JIT`` unset): None (default) or True; False
+        steps the numpy reference. Both give the same results to rounding (tested to 1e-12 of
+        each signal's scale). :attr:`jit` says which one runs.
     """
 
     def __init__(
@@ -471,7 +472,11 @@ class FinSimulator:
             dy = np.concatenate([drow, z, g0 @ b, g1 @ b])
             dy1 = np.concatenate([drow1, z, z, g0 @ b])
             dy2 = np.concatenate([drow2, z, z, z])
-            self._span_maps = self._span_matrices()
+            d = self.design  # the span maps depend on the design only, not on f_r: kept
+            key = (d.n_modes, d.n_elements, d.length, d.flexural_rigidity, d.static_correction)
+            if key != getattr(self, "_span_key", None):
+                self._span_maps = self._span_matrices()
+                self._span_key = key
         else:
             cy = np.vstack(rows)
             dy, dy1, dy2 = np.array(drow), np.array(drow1), np.array(drow2)
