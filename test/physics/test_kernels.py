@@ -275,3 +275,30 @@ def test_environment_switches_the_kernel_off() -> None:
     before, after, jit, status = out.split(" ", 3)
     assert (before, after, jit) == ("False", "False", "False")
     assert status == "numpy (IPMC_FIN_NO_JIT=1)"
+
+
+_NO_CACHE = """
+import logging
+from ipmc_fin_ros.physics import _kernels
+real, calls = _kernels._import_kernels, []
+def refuse_once():
+    calls.append(1)
+    if len(calls) == 1:  # what numba raises where no cache directory is writable
+        raise RuntimeError("cannot cache function 'f': no locator available for file 'x.py'")
+    return real()
+_kernels._import_kernels = refuse_once
+logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(message)s")
+mod = _kernels.get()
+print(_kernels.CACHE, type(mod.sim_block._cache).__name__, "|", _kernels.JIT_STATUS)
+"""
+
+
+def test_no_writable_cache_compiles_in_the_process() -> None:
+    """Where numba can write no cache, the kernel is imported uncached (and still used)."""
+    res = subprocess.run([sys.executable, "-c", _NO_CACHE], capture_output=True, text=True,
+                         env=dict(os.environ, PYTHONPATH=str(ROOT)), cwd=ROOT, timeout=240)
+    assert res.returncode == 0, res.stderr
+    head, status = res.stdout.strip().split(" | ")
+    assert head == "False NullCache"
+    assert status.endswith("(no writable cache: compiled in this process)")
+    assert "WARNING" in res.stderr and "NUMBA_CACHE_DIR" in res.stderr
