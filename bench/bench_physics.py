@@ -105,11 +105,25 @@ def _tick_rows() -> list[tuple[str, float, float | None, str]]:
             sim.step_block(volts, speed)
             times.append(time.perf_counter() - t0)
         res[jit] = float(np.median(times)) * 1e6
+    # the whole plant core's tick around it (sim/plant_core.py: waveform, amplifier, the
+    # block, ten FinState samples, the wrench), for the in-process budget of issue 14
+    from ipmc_fin_ros.sim.plant_core import PlantCore
+    from ipmc_fin_ros.sim.values import OdomValue, WaveformValue
+
+    core = PlantCore(d, "left", current_limit=2.5)
+    inputs = {"drive": WaveformValue(True, amp, freq, 0.0), "odom": OdomValue(u=speed)}
+    times = []
+    for k in range(ticks + 20):
+        t0 = time.perf_counter()
+        core.step((k + 1) * 100_000_000, 0.1, inputs)
+        times.append(time.perf_counter() - t0)
+    plant = float(np.median(times[20:])) * 1e6
     rows: list[tuple[str, float, float | None, str]] = [
         ("fin plant tick: step_block of 100 x 1 ms, compiled kernel (median)", res[True],
          TICK_GOAL_US, "us/tick"),
         ("same, numpy reference (FinSimulator(jit=False))", res[False], None, "us/tick"),
         ("speed-up of the kernel over numpy", res[False] / res[True], SPEEDUP_GOAL, "x"),
+        ("whole PlantCore.step around it (one fin, compiled kernel)", plant, None, "us/tick"),
     ]
     return rows
 
