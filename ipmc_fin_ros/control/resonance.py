@@ -332,8 +332,10 @@ class ElectricalPowerMeter:
 
     def update(self, t: float, voltage: float, current: float) -> None:
         """Add one sample: time [s], voltage [V], current [A] (NaN: not measured)."""
-        dt = 0.0 if math.isnan(self._t_prev) else max(float(t) - self._t_prev, 0.0)
-        self._t_prev = float(t)
+        t = float(t)
+        t_prev = self._t_prev
+        dt = 0.0 if t_prev != t_prev else max(t - t_prev, 0.0)   # NaN: the first sample
+        self._t_prev = t
         self.samples += 1
         p = float(voltage) * float(current)
         if not math.isfinite(p):
@@ -341,12 +343,15 @@ class ElectricalPowerMeter:
             return
         if dt <= 0.0:
             return
-        self._buf.append((float(t), p * dt, dt))
-        self._sum_e += p * dt
+        e = p * dt
+        buf = self._buf
+        buf.append((t, e, dt))
+        self._sum_e += e
         self._sum_t += dt
-        self.energy += p * dt
-        while self._buf and self._buf[0][0] <= float(t) - self.window + 1e-12:
-            _, e, d = self._buf.popleft()
+        self.energy += e
+        t_old = t - self.window + 1e-12
+        while buf and buf[0][0] <= t_old:
+            _, e, d = buf.popleft()
             self._sum_e -= e
             self._sum_t -= d
 
@@ -593,10 +598,12 @@ class ResonanceController:
         A caller that acts once per tick on many samples feeds each and asks for
         :meth:`setpoint` once: the same result as :meth:`update` on each, for less.
         """
-        dt = 0.0 if math.isnan(self._t_prev) else max(t - self._t_prev, 0.0)
+        t_prev = self._t_prev
+        dt = 0.0 if t_prev != t_prev else max(t - t_prev, 0.0)   # NaN: the first sample
         self._t_prev = t
         # the sample was produced at the frequency output during the last interval
-        self._phase += TWO_PI * self._freq * dt
+        phase = self._phase + TWO_PI * self._freq * dt
+        self._phase = phase
         v = float(drive_voltage)
         y = float(flapping_angle)
         cur = float(drive_current)
@@ -604,14 +611,17 @@ class ResonanceController:
         if not (math.isfinite(v) and math.isfinite(y)):
             self._advance_output(dt)
             return
-        if math.isfinite(cur) and self._mode in ("identify", "lock", "fixed"):
-            self._iwin.add(self._phase, v, cur)
-        if self._mode == "identify":
-            self._update_identify(t, v, y)
-        elif self._mode in ("lock", "fixed"):
-            self._window.add(self._phase, v, y)
-            if self._window.cycles >= self.config.lockin_cycles:
+        mode = self._mode
+        windowed = mode == "lock" or mode == "fixed"
+        if math.isfinite(cur) and (windowed or mode == "identify"):
+            self._iwin.add(phase, v, cur)
+        if windowed:
+            win = self._window
+            win.add(phase, v, y)
+            if win.cycles >= self.config.lockin_cycles:
                 self._end_window(t)
+        elif mode == "identify":
+            self._update_identify(t, v, y)
         self._advance_output(dt)
 
     # ------------------------------------------------------------------ helpers

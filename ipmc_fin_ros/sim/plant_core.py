@@ -200,19 +200,21 @@ class PlantCore(StepCore):
             if circuit is not None:
                 volts = self.amplifier.apply(volts, circuit).voltage   # compliance
             block = self.sim.step_block(volts, self.speed)
-            thrust_mean = float(np.mean(block.thrust))
-            lift_mean = float(np.mean(block.lift))
-            radius = float(np.mean(block.thrust_radius))
-            moment = float(np.mean(block.thrust_moment))     # sum r dT, about the root
-            ends = np.arange(1, n_samp + 1) * sub - 1
-            cols = {k: np.asarray(getattr(block, k))[ends].tolist() for k in (
-                "voltage", "tip_deflection", "tip_velocity", "flapping_angle", "thrust", "lift",
-                "power")}
-            cols["mean_thrust"] = np.asarray(block.thrust).reshape(n_samp, sub).mean(
-                axis=1).tolist()
+            # the tick's means and the samples at the ends of its sample periods; sum / n is
+            # what np.mean computes (the same pairwise sum), for a quarter of its overhead
+            n_all = n_samp * sub
+            thrust = np.asarray(block.thrust)
+            thrust_mean = float(thrust.sum()) / n_all
+            lift_mean = float(np.asarray(block.lift).sum()) / n_all
+            radius = float(np.asarray(block.thrust_radius).sum()) / n_all
+            moment = float(np.asarray(block.thrust_moment).sum()) / n_all   # sum r dT
             current = getattr(block, "current", None)
-            cols["current"] = (np.asarray(current)[ends].tolist() if current is not None
-                               else [math.nan] * n_samp)
+            cols9 = np.array((block.voltage, block.tip_deflection, block.tip_velocity,
+                              block.flapping_angle, block.thrust, block.lift, block.power,
+                              np.full(n_all, math.nan) if current is None else current))
+            volt_c, defl_c, vel_c, phi_c, thr_c, lift_c, pow_c, cur_c = (
+                cols9[:, sub - 1::sub].tolist())
+            mthr_c = (thrust.reshape(n_samp, sub).sum(axis=1) / sub).tolist()
             dt_ns = int(round(dt * 1e9))
             prev_ns = now_ns - dt_ns
             stamps = [prev_ns + (dt_ns * (j + 1)) // n_samp for j in range(n_samp)]
@@ -225,18 +227,21 @@ class PlantCore(StepCore):
                 row.update({k: self.last[k] for k in row
                             if k not in ("voltage", "mean_thrust", "current")})
             thrust_mean = lift_mean = radius = moment = 0.0
-            stamps, cols = [now_ns], {k: [v] for k, v in row.items()}
-        self.last = {k: v[-1] for k, v in cols.items()}
+            stamps = [now_ns]
+            volt_c, defl_c, vel_c, phi_c, thr_c, lift_c, pow_c, cur_c, mthr_c = (
+                [row[k]] for k in ("voltage", "tip_deflection", "tip_velocity",
+                                   "flapping_angle", "thrust", "lift", "power", "current",
+                                   "mean_thrust"))
+        self.last = {"voltage": volt_c[-1], "tip_deflection": defl_c[-1],
+                     "tip_velocity": vel_c[-1], "flapping_angle": phi_c[-1],
+                     "thrust": thr_c[-1], "lift": lift_c[-1], "power": pow_c[-1],
+                     "mean_thrust": mthr_c[-1], "current": cur_c[-1]}
 
-        samples = []
-        for j, t_ns in enumerate(stamps):
-            samples.append((t_ns, FinSampleValue(
-                drive_voltage=cols["voltage"][j], drive_amplitude=amp, drive_frequency=freq,
-                drive_offset=off, drive_current=cols["current"][j],
-                tip_deflection=cols["tip_deflection"][j], tip_velocity=cols["tip_velocity"][j],
-                flapping_angle=cols["flapping_angle"][j], thrust=cols["thrust"][j],
-                lift=cols["lift"][j], hydrodynamic_power=cols["power"][j],
-                mean_thrust=cols["mean_thrust"][j], forward_speed=self.speed)))
+        speed = self.speed
+        samples = [(t_ns, FinSampleValue(v, amp, freq, off, c, d, dv, ph, th, li, pw, mt, speed))
+                   for t_ns, v, c, d, dv, ph, th, li, pw, mt in zip(
+                       stamps, volt_c, cur_c, defl_c, vel_c, phi_c, thr_c, lift_c, pow_c,
+                       mthr_c)]
         wr = fin_wrench(self.side, thrust_mean, lift_mean, moment, radius)
         self.steps += 1
         return {"state": samples, "wrench": WrenchValue(force=wr.force, torque=wr.torque)}
