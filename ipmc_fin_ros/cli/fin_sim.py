@@ -340,6 +340,15 @@ def run_in_process(args: argparse.Namespace, plan: Plan,
 
         rec = InProcessRecorder(args.record)
         sinks.append(rec.feed)
+    # the compiled fin kernel is loaded (or, on a first run, compiled) at start-up, not inside
+    # the first tick, so the stepping's real-time factor is the stepping's
+    from ipmc_fin_ros.physics.simulator import warm_up_kernels
+
+    t_k = time.monotonic()
+    kernels = warm_up_kernels()
+    if time.monotonic() - t_k > 1.0 and not args.quiet:
+        print(f"fin_sim: fin kernel ready ({kernels}) in {time.monotonic() - t_k:.1f} s "
+              "(compiled once; cached for the next runs)", file=sys.stderr)
     graph = InProcessGraph(plan.procs, sinks)
     progress = Progress(args.duration, args.quiet)
     wall0 = time.monotonic()

@@ -36,6 +36,7 @@ from ipmc_fin_ros.nodes.parameters import SpecParameters
 from ipmc_fin_ros.nodes.run import run
 from ipmc_fin_ros.nodes.stepped import StepHost, frame_prefix, vehicle_namespace
 from ipmc_fin_ros.params import FIN_PLANT
+from ipmc_fin_ros.physics.simulator import warm_up_kernels
 from ipmc_fin_ros.sim.cores import apply_plant_params, base_design, plant_core
 from ipmc_fin_ros.sim.plant_logic import SamplePacer
 from ipmc_fin_ros.sim.values import WaveformValue
@@ -55,6 +56,9 @@ class FinPlant(Node):
         self.frame_id = f"{frame_prefix(self.vns)}fin_{self.side}_link"
         self.base_design = base_design(self.p.values)
         self.core = plant_core(self.p.values)
+        # load (or on a first run compile) the fin kernel before the node takes part in any
+        # tick: a real-time graph's first tick must not pay it
+        self.get_logger().debug(f"fin kernel: {warm_up_kernels()}")
         self.pacer = SamplePacer()
         self._pace_timer = None
         paced = not self.lockstep and self.core.samples > 1
