@@ -187,6 +187,17 @@ def _finite(x: Any) -> float | None:
     return v if math.isfinite(v) else None
 
 
+def _key_values(values: Iterable[Any] | None) -> dict[str, str]:
+    """``{key: value}`` text of a status's ``values`` (``KeyValue`` messages or mappings)."""
+    out = {}
+    for kv in values or []:
+        if isinstance(kv, Mapping):
+            out[str(kv.get("key"))] = str(kv.get("value"))
+        else:
+            out[str(getattr(kv, "key", ""))] = str(getattr(kv, "value", ""))
+    return out
+
+
 def _level(x: Any) -> int:
     if isinstance(x, (bytes, bytearray)):
         return int(x[0]) if x else 0
@@ -507,16 +518,12 @@ class RunSummarizer:
             name = str(get("name", ""))
             level = _level(get("level", 0))
             message = str(get("message", ""))
-            values = {}
-            for kv in get("values", None) or []:
-                if isinstance(kv, Mapping):
-                    values[str(kv.get("key"))] = str(kv.get("value"))
-                else:
-                    values[str(getattr(kv, "key", ""))] = str(getattr(kv, "value", ""))
             rec = self._diag.setdefault(name, {"worst_level": -1, "count": 0})
             if level >= rec["worst_level"]:
                 rec["worst_level"], rec["worst_message"] = level, message
-            rec.update(level=level, message=message, values=values, count=rec["count"] + 1)
+            # only the last status's values are reported: read them when the summary is made
+            rec.update(level=level, message=message, values=get("values", None) or [],
+                       count=rec["count"] + 1)
 
     # -- results --------------------------------------------------------------------------
     def summary(self) -> dict[str, Any]:
@@ -556,7 +563,7 @@ class RunSummarizer:
         Read from the ``waypoints`` value (``x,y,r;x,y,r;...``) of its ``guidance`` status.
         """
         d = self._diag.get(f"{ns}/guidance: guidance")
-        text = (d or {}).get("values", {}).get("waypoints", "")
+        text = _key_values((d or {}).get("values")).get("waypoints", "")
         if not text:
             return None
         try:
@@ -598,6 +605,7 @@ class RunSummarizer:
         out = {}
         for name in sorted(self._diag):
             d = dict(self._diag[name])
+            d["values"] = _key_values(d.get("values"))
             d["level_name"] = DIAGNOSTIC_LEVELS.get(d["level"], str(d["level"]))
             d["worst_level_name"] = DIAGNOSTIC_LEVELS.get(d["worst_level"], str(d["worst_level"]))
             out[name] = d

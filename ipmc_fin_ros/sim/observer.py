@@ -10,7 +10,7 @@ kept by whoever sees the serialized bytes (the DDS monitor, or the in-process gr
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -95,8 +95,10 @@ class RunObserver:
             self.sim_time = stamp_ns * 1e-9
             return
         if kind == "Diagnostics":
+            # the values as text only when the summary reads them (the summariser keeps the
+            # last status of each name): formatting ~170 values each second was most of the cost
             status = [{"level": int(d.level), "name": f"{fqn}: {d.name}", "message": d.message,
-                       "values": [{"key": str(k), "value": _fmt(v)} for k, v in d.values.items()]}
+                       "values": _DiagnosticValues(d.values)}
                       for fqn, d in value]
             self.summarizer.feed("/diagnostics", stamp_ns, {"status": status})
             return
@@ -143,6 +145,22 @@ class RunObserver:
         """The summariser's figures (see :meth:`RunSummarizer.summary`)."""
         self._flush_values()
         return self.summarizer.summary()
+
+
+class _DiagnosticValues:
+    """A diagnostic's values, formatted as ``{"key", "value"}`` text pairs when iterated.
+
+    Holds a copy of the mapping (the core may reuse its own), so what is read later is what was
+    emitted now.
+    """
+
+    __slots__ = ("_values",)
+
+    def __init__(self, values: Mapping[str, Any]) -> None:
+        self._values = tuple(values.items())
+
+    def __iter__(self) -> Iterator[dict[str, str]]:
+        return iter([{"key": str(k), "value": _fmt(v)} for k, v in self._values])
 
 
 def _fmt(v: Any) -> str:
