@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from ipmc_fin_ros.errors import ConfigError
+from ipmc_fin_ros.nodes.local import LocalBus
 from ipmc_fin_ros.nodes.run import run
 
 _NODES = {
@@ -49,14 +50,21 @@ def build(specs: Sequence[str]) -> list[Any]:
     import importlib
 
     nodes = []
-    for text in specs:
-        exe, ns, files = parse_spec(text)
-        mod, cls = _NODES[exe]
-        node_cls = getattr(importlib.import_module(mod), cls)
-        args = ["--ros-args"]
-        for f in files:
-            args += ["--params-file", f]
-        nodes.append(node_cls(namespace=ns, cli_args=args, use_global_arguments=False))
+    bus = LocalBus()
+    with bus.collecting():
+        for text in specs:
+            exe, ns, files = parse_spec(text)
+            mod, cls = _NODES[exe]
+            node_cls = getattr(importlib.import_module(mod), cls)
+            args = ["--ros-args"]
+            for f in files:
+                args += ["--params-file", f]
+            nodes.append(node_cls(namespace=ns, cli_args=args, use_global_arguments=False))
+    bus.connect()
+    if nodes:
+        routed = sum(len(v) for v in bus.local_inputs.values())
+        nodes[0].get_logger().info(f"{len(nodes)} nodes in one process; {routed} inputs "
+                                   "delivered locally, one /clock subscription")
     return nodes
 
 

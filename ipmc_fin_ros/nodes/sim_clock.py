@@ -100,7 +100,11 @@ class SimClock(Node):
             if ticks:
                 self.get_logger().info("all participants ready: starting the clock")
         else:
-            ticks = self.conductor.on_done(msg.node, stamp_to_ns(msg.header.stamp), now)
+            # one report may stand for several nodes of one process (fin_vehicle): "a,b,c"
+            stamp = stamp_to_ns(msg.header.stamp)
+            ticks = []
+            for node in msg.node.split(","):
+                ticks += self.conductor.on_done(node, stamp, now)
         self._publish(ticks)
         if self.conductor.holding is not None and self._pending_calls == 0:
             k = self.conductor.holding

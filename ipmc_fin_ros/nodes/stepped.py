@@ -37,6 +37,7 @@ from ipmc_fin_ros.nodes.convert import (
     stamp_to_ns,
     to_msg,
 )
+from ipmc_fin_ros.nodes.local import active_bus
 from ipmc_fin_ros.nodes.qos import BATCH_HISTORY, COMMAND_QOS, DATA_QOS, graph_qos
 from ipmc_fin_ros.sim.lockstep import InputChannel, StepSynchronizer
 
@@ -154,6 +155,8 @@ class StepHost:
         #: ``on_input_msg(port_name, wall)`` on every message of an input, as it arrives
         self.on_input_msg: Callable[[str, float], None] | None = None
         self.steady = Clock(clock_type=STEADY)
+        #: the process's local delivery (``fin_vehicle``), None in a node's own process
+        self.bus = active_bus()
         qos = graph_qos(lockstep)
         self.channels: list[InputChannel] = []
         self.subs: dict[str, Any] = {}
@@ -166,7 +169,11 @@ class StepHost:
             topic = port_topic(port, vehicle_ns)
 
             def cb(msg: Any, _port: Port = port) -> None:
-                self._on_input(_port, msg)
+                if self.bus is None:
+                    self._on_input(_port, msg)
+                else:
+                    with self.bus.batch():
+                        self._on_input(_port, msg)
 
             # an optional input is a user's (a goal, a setpoint): the ROS default QoS, so that any
             # publisher (ros2 topic pub, RViz's goal tool) matches in lockstep too
@@ -176,7 +183,7 @@ class StepHost:
         self.pubs: dict[str, Any] = {}
         for port in core.outputs:
             pub = node.create_publisher(MSG_TYPES[port.kind], port_topic(port, vehicle_ns), qos)
-            self.pubs[port.name] = pub
+            self.pubs[port.name] = pub if self.bus is None else self.bus.wrap(pub)
             self.topics[port.name] = pub.topic_name
         self.kinds = {p.name: p.kind for p in (*core.inputs, *core.outputs)}
         horizon = 2 * self.step_ns if sim_time else None
@@ -198,6 +205,8 @@ class StepHost:
         # (a callback with a parameter would be handed rclpy's TimerInfo by the executor)
         self._watch_timer = node.create_timer(1.0, self._on_watch_timer, clock=self.steady)
         self._watch_inputs(initial=True)
+        if self.bus is not None:
+            self.bus.add_host(self)
 
     # -- ticks ----------------------------------------------------------------------------------
     def inputs_matched(self) -> bool:
@@ -280,7 +289,9 @@ class StepHost:
             self.step_index += 1
             if self._on_stepped is not None:
                 self._on_stepped(stamp, dt, outputs)
-            if self.sim_time:
+            if self.bus is not None and self.sim_time:
+                self.bus.report_done(stamp, self.fqn, self.step_index)
+            elif self.sim_time:
                 self._done_pub.publish(StepDone(header=header(stamp), node=self.fqn,
                                                 kind=StepDone.DONE, step=self.step_index))
             # diagnostics once per second of the node's time (simulated or wall)
