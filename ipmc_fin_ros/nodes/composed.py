@@ -69,6 +69,9 @@ def build(specs: Sequence[str]) -> list[Any]:
 
 
 def _stop(node: Any, why: str) -> None:
+    bus = getattr(getattr(node, "host", None), "bus", None)
+    if bus is not None and bus.hosts and bus.hosts[0].node is node:
+        node.get_logger().info(f"local delivery: {bus.timing()}")
     zero = getattr(node, "zero_now", None)
     if zero is not None:
         zero(f"signal {why}")

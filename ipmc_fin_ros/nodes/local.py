@@ -27,6 +27,7 @@ they came, so the trajectory is bit-identical to the one of separate processes.
 
 from __future__ import annotations
 
+import time
 from collections import deque
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -55,10 +56,13 @@ class LocalPublisher:
         self.bus = bus
         self.pub = pub
         self.routes: list[Callable[[Any], None]] = []
+        #: messages published so far
+        self.published = 0
 
     def publish(self, msg: Any) -> None:
         """Publish ``msg`` over DDS and hand it to the local subscribers."""
         self.pub.publish(msg)
+        self.published += 1
         if self.routes:
             self.bus.deliver(self.routes, msg)
 
@@ -101,6 +105,10 @@ class LocalBus:
         self._done: list[tuple[int, str, int]] = []
         self.clock_sub: Any = None
         self._done_pub: Any = None
+        self.ticks = 0
+        self.busy_s = 0.0
+        self.wait_s = 0.0
+        self._tick_end: float | None = None
 
     # -- building ---------------------------------------------------------------------------
     @contextmanager
@@ -169,10 +177,25 @@ class LocalBus:
                 self._flush()
 
     def _on_clock(self, msg: ClockMsg) -> None:
+        t0 = time.perf_counter()
+        if self._tick_end is not None:
+            self.wait_s += t0 - self._tick_end
         with self.batch():
             for h in self.hosts:
                 if h.clock_sub is self.clock_sub:
                     h._on_clock(msg)
+        self._tick_end = time.perf_counter()
+        self.busy_s += self._tick_end - t0
+        self.ticks += 1
+
+    def timing(self) -> str:
+        """Wall time per tick in the clock's callback and between ticks (for the exit log)."""
+        if not self.ticks:
+            return "no ticks"
+        return (f"{self.ticks} ticks: {1e3 * self.busy_s / self.ticks:.3f} ms per tick stepping "
+                f"and delivering, {1e3 * self.wait_s / max(1, self.ticks - 1):.3f} ms waiting "
+                f"for the next tick; {self.delivered} messages delivered locally, "
+                f"{self.reports} grouped reports")
 
     def deliver(self, routes: list[Callable[[Any], None]], msg: Any) -> None:
         """Hand ``msg`` to ``routes`` (queued while a batch runs, else now)."""
