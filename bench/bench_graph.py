@@ -9,7 +9,9 @@ thrust, speed, digest):
   and the whole command >= 10x faster than the DDS lockstep run of a ``--long`` mission);
 * lockstep over DDS, every node its own process (goal >= x10 at the default 0.1 s tick);
 * lockstep over DDS, each vehicle's nodes in one process (``--composed``);
-* both DDS modes at shorter ticks (``--ticks``; goal x10 at 0.01 s for the faster mode);
+* both DDS modes at shorter ticks (``--ticks``; goal x10 at 0.01 s for the faster mode), with
+  the ratio composed / processes at each tick and the in-process factor at that tick (the
+  cores' own cost, which bounds what any DDS mode can reach);
 * real time (``--real-time-factor 1``): the factor achieved, step overruns and the p50/p99
   lateness of the control loop.
 
@@ -86,6 +88,9 @@ def main() -> int:
     print(f"    digests in-process = lockstep processes = composed: {same}")
     print(f"    lockstep goal x10: ratio {ls['real_time_factor'] / 10:.2f} (processes), "
           f"{co['real_time_factor'] / 10:.2f} (composed)")
+    print(f"    composed / processes at the default tick: "
+          f"x{co['real_time_factor'] / ls['real_time_factor']:.2f} real-time factor, "
+          f"x{ls_wall / co_wall:.2f} whole command")
     for tick in [t.strip() for t in a.ticks.split(",") if t.strip()]:
         tip, tip_wall = run("--duration", d, "--in-process", "--step", tick)
         print(line(f"in-process, tick {tick} s", tip, tip_wall))
@@ -94,6 +99,10 @@ def main() -> int:
         tco, tco_wall = run("--duration", d, "--real-time-factor", "0", "--step", tick,
                             "--composed")
         print(line(f"composed, tick {tick} s", tco, tco_wall))
+        print(f"    composed / processes at tick {tick} s: "
+              f"x{tco['real_time_factor'] / tls['real_time_factor']:.2f} real-time factor, "
+              f"x{tls_wall / tco_wall:.2f} whole command; the cores alone (in-process): "
+              f"x{tip['real_time_factor']:.2f}")
         best = max(tls["real_time_factor"], tco["real_time_factor"])
         print(f"    tick {tick} s: goal x10 for the faster DDS mode: ratio {best / 10:.2f}; "
               f"digests equal: {tip['digest'] == tls['digest'] == tco['digest']}")

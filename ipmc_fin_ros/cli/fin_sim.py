@@ -22,7 +22,8 @@ prediction), the mean thrust, the final speed and the real-time factor.
 ``--real-time-factor 1`` (default) runs in real time; ``0`` runs in lockstep as fast as possible,
 deterministically. ``--in-process`` steps the same cores in this process without DDS (lockstep;
 the same trajectory digest as ``--real-time-factor 0``), ``--composed`` runs each vehicle's nodes
-in one process. ``--sweep`` runs one mission per combination of values (in-process, on a process
+in one process (inputs delivered inside it, every message still on DDS; the same digest, faster
+than separate processes in lockstep). ``--sweep`` runs one mission per combination of values (in-process, on a process
 pool of ``--workers``) and writes a table and a plot. ``--amplitude`` defaults to the flapping
 amplitude the physics core predicts at resonance at the drive's voltage limit, less 2 %.
 
@@ -117,7 +118,9 @@ def build_parser() -> argparse.ArgumentParser:
     how.add_argument("--in-process", action="store_true",
                      help="step the cores in this process, no DDS (lockstep only)")
     how.add_argument("--composed", action="store_true",
-                     help="each vehicle's nodes in one process on one executor")
+                     help="each vehicle's nodes in one process on one executor, handing each "
+                          "other their messages without DDS (still published over DDS); the "
+                          "same trajectory, faster than separate processes in lockstep")
     ap.add_argument("--sweep", action="append", default=[], metavar="PARAM=V1,V2,...",
                     help="run one mission per value (repeat for a grid); PARAM is a fin_sim "
                          "option (design, amplitude, frequency, duration, step) or "

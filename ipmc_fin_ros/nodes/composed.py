@@ -1,8 +1,23 @@
 """``fin_vehicle``: several of the package's nodes in one process, on one executor.
 
 What a component container does for C++ nodes: the nodes keep their names, namespaces,
-parameters, topics and the lockstep protocol (they still talk over DDS), but share one Python
-interpreter and one executor, which saves the per-process cost on a small machine.
+parameters, topics and the lockstep protocol, but share one Python interpreter and one
+executor, and talk to each other without DDS (:class:`~ipmc_fin_ros.nodes.local.LocalBus`):
+
+* a required input that a node of this process publishes (the fins' ``drive``, ``state`` and
+  ``wrench``, the body's ``odom`` and ``water_velocity``, the guidance's ``mission_command``) is
+  not subscribed over DDS; the publisher hands the message object to the subscriber's input
+  callback, once, after the callback that published it has finished its steps. Every message
+  is still published over DDS (the recorder, ``fin_sim``'s monitor, ``ros2 topic echo`` and
+  nodes in other processes get it); users' inputs (goal, setpoint, ``command``, e-stop) and
+  inputs published elsewhere stay on DDS. A second publisher in another process on a topic
+  fed locally is not heard here;
+* one ``/clock`` subscription steps every node of the process in one callback per tick;
+* the nodes' DONE reports of that tick leave as one ``/sim/step_done`` message listing them.
+
+The trajectory is bit-identical to separate processes' (each node steps tick k with the inputs
+stamped t(k-1), however they arrive; ``test/integration/test_composed.py``). At exit the
+first node logs the wall time per tick spent stepping and waiting for the next tick.
 ``fin_sim --composed`` starts one such process per vehicle. Usage::
 
     fin_vehicle NODE_SPEC [NODE_SPEC ...] [--ros-args ...]

@@ -14,7 +14,9 @@ every node named in ``participants`` (and ``observers``) has announced READY on
 T; in lockstep it holds the tick until the node has answered, so the change lands at the same
 step in every run. It publishes ``/sim/heartbeat`` (``ipmc_fin_msgs/SimHeartbeat``) on the wall
 clock whatever the simulated clock does, so that the drives tell a paused lockstep clock from a
-lost one (and a stalled graph, a tick unacknowledged for ``stall_timeout``). It refuses to run
+lost one (and a stalled graph, a tick unacknowledged for ``stall_timeout``). A DONE report's
+``node`` may list several nodes, comma separated (a ``fin_vehicle`` process reports all of its
+nodes' steps of a tick in one message); each counts. It refuses to run
 beside another ``/clock`` publisher (a second graph on the domain). It exits after ``duration``.
 """
 
