@@ -23,9 +23,10 @@ prediction), the mean thrust, the final speed and the real-time factor.
 deterministically. ``--in-process`` steps the same cores in this process without DDS (lockstep;
 the same trajectory digest as ``--real-time-factor 0``), ``--composed`` runs each vehicle's nodes
 in one process (inputs delivered inside it, every message still on DDS; the same digest, faster
-than separate processes in lockstep). ``--sweep`` runs one mission per combination of values (in-process, on a process
-pool of ``--workers``) and writes a table and a plot. ``--amplitude`` defaults to the flapping
-amplitude the physics core predicts at resonance at the drive's voltage limit, less 2 %.
+than separate processes in lockstep). ``--sweep`` runs one mission per combination of values
+(in-process, on a process pool of ``--workers``) and writes a table and a plot.
+``--amplitude`` defaults to the flapping amplitude the physics core predicts at resonance at the
+drive's voltage limit, less 2 %.
 
 Exit codes: 0 done; 1 the run failed (a node died, a recording failed, an event was refused);
 2 a usage or configuration error (one line, nothing started); 3 another graph is running on
