@@ -14,7 +14,9 @@ every node named in ``participants`` (and ``observers``) has announced READY on
 T; in lockstep it holds the tick until the node has answered, so the change lands at the same
 step in every run. It publishes ``/sim/heartbeat`` (``ipmc_fin_msgs/SimHeartbeat``) on the wall
 clock whatever the simulated clock does, so that the drives tell a paused lockstep clock from a
-lost one (and a stalled graph, a tick unacknowledged for ``stall_timeout``). It refuses to run
+lost one (and a stalled graph, a tick unacknowledged for ``stall_timeout``). A DONE report's
+``node`` may list several nodes, comma separated (a ``fin_vehicle`` process reports all of its
+nodes' steps of a tick in one message); each counts. It refuses to run
 beside another ``/clock`` publisher (a second graph on the domain). It exits after ``duration``.
 """
 
@@ -100,7 +102,11 @@ class SimClock(Node):
             if ticks:
                 self.get_logger().info("all participants ready: starting the clock")
         else:
-            ticks = self.conductor.on_done(msg.node, stamp_to_ns(msg.header.stamp), now)
+            # one report may stand for several nodes of one process (fin_vehicle): "a,b,c"
+            stamp = stamp_to_ns(msg.header.stamp)
+            ticks = []
+            for node in msg.node.split(","):
+                ticks += self.conductor.on_done(node, stamp, now)
         self._publish(ticks)
         if self.conductor.holding is not None and self._pending_calls == 0:
             k = self.conductor.holding
