@@ -9,8 +9,10 @@ geometry:
 material: ipmc_nafion_pt     # config/materials.yaml; E and d0 come from config/calibration.yaml
 water: fresh_water
 kinematics:
-  pitch_amplitude_deg: {value: 10.0, unit: deg, status: paper, source: "paper: pitch amplitude 10 deg, leading-edge pitching axis"}
+  pitch_amplitude_deg: {value: 10.0, unit: deg, status: paper, source: "paper: pitch amplitude 10 deg, leading-edge pitching axis (reached at the reference flap below: the 6 V resonant operating point)"}
   pitch_phase_deg: {value: 0.0, unit: deg, status: est, source: "physics.md section 2: pitch in quadrature with the flap, leading edge into the stroke (feathering); the paper states no phase"}
+  pitch_law: {value: proportional, status: est, source: "docs/blade.md section 2: the IPMC strip has no pitch actuator; its pitch is passive, coupled twist that scales with the flap (pitch = pitch_amplitude x flap / reference_flap); 'fixed' = the full pitch at any flap, the paper's prescribed kinematics, kept for comparison"}
+  reference_flap_deg: {value: 4.002, unit: deg, status: est, source: "derived: this design's own model flap amplitude atan(|w_tip|/L) at 6 V at its resonance (ipmc_fin_ros.physics.response.model_reference_flap), so that the pitch is the paper's 10 deg at the 6 V resonant operating point; test/physics/test_design.py checks it against the model to 1 %"}
   shape: {value: modal, status: est, source: "blade elements move with the beam's own deflected shape (modal sum); 'rigid' = the paper's rigid plate rotating by atan(w_tip/L)"}
 model:
   n_modes: 3                 # clamped-free Euler-Bernoulli modes

@@ -124,11 +124,11 @@ def warm_up() -> str:
     if mod is not None:
         import numpy as np
 
-        bf = np.zeros(11, dtype=np.int64)  # blade off: the same signature, nothing computed
+        bf = np.zeros(12, dtype=np.int64)  # blade off: the same signature, nothing computed
         e2 = np.zeros((0, 0))
         mod.sim_block(
             np.zeros(1), 0.0, 1.0, np.zeros((1, 1)), np.zeros(1), np.zeros((1, 4)),
-            np.zeros((3, 4)), np.zeros(1), np.zeros(2), 1.0, e2, e2, np.zeros(0), np.zeros(20),
+            np.zeros((3, 4)), np.zeros(1), np.zeros(2), 1.0, e2, e2, np.zeros(0), np.zeros(21),
             bf, np.zeros(6), 1024, np.empty((10, 1)),
         )
     return str(JIT_STATUS)

@@ -26,10 +26,11 @@ lift signs) are taken on the same per-element quantities as the reference.
 Buffers
 -------
 ``bp`` (float64): ``[U, f_ref, theta0, cos(chi), sin(chi), xi_c c, 1/c, k, m_a, I_a, c, L,
-coefficient parameters (8)]`` (``L`` the blade's span, for the thrust-radius clip). ``bf``
-(int64): ``[wagner, circulatory, added_mass, impulse form, (difference rate: always 1), flow
-reset, wagner on drag, pitch power, coefficient kind (0 sinusoidal, 1 flat plate), modal
-kinematics, blade on]``. ``bst`` (float64, the Wagner state, updated in place): ``[has_state,
+coefficient parameters (8), pitch gain theta0 / phi_ref]`` (``L`` the blade's span, for the
+thrust-radius clip; the gain used by the proportional pitch law). ``bf`` (int64): ``[wagner,
+circulatory, added_mass, impulse form, (difference rate: always 1), flow reset, wagner on drag,
+pitch power, coefficient kind (0 sinusoidal, 1 flat plate), modal kinematics, blade on, pitch law
+(0 fixed, 1 proportional)]``. ``bst`` (float64, the Wagner state, updated in place): ``[has_state,
 t_prev, phi_dot_prev, has_stroke_velocity, has_impulse, pitch_rate_prev, s (N), |V| (N),
 v_s (N), impulse_x (N), impulse_s (N)]``.
 """
@@ -46,6 +47,7 @@ from ipmc_fin_ros.physics._kernels_math import katan2q, kcos, kexp, ksin, ksinco
 
 # indices into bp
 _U, _F, _TH0, _CP, _SP, _XC, _INVC, _K, _MA, _IA, _CHORD, _LS, _C0 = range(13)
+_PGAIN = _C0 + 8
 # indices into bf
 (
     _WAGNER,
@@ -59,7 +61,8 @@ _U, _F, _TH0, _CP, _SP, _XC, _INVC, _K, _MA, _IA, _CHORD, _LS, _C0 = range(13)
     _CKIND,
     _MODAL,
     _BLADE,
-) = range(11)
+    _PLAW,
+) = range(12)
 _ST0 = 6  # start of the per-element arrays in bst
 _RATE_EPS2 = 1.0e-12 * 1.0e-12  # blade._RATE_EPS ** 2, as the reference computes it
 
@@ -109,6 +112,8 @@ def blade_block(
     amp = bp[_TH0]
     cph = bp[_CP]
     sph = bp[_SP]
+    pgain = bp[_PGAIN]
+    proportional = bf[_PLAW] != 0
     xc = bp[_XC]
     inv_c = bp[_INVC]
     kk = bp[_K]
@@ -168,6 +173,9 @@ def blade_block(
     thd_prev = bst[5] if has_am else 0.0
     w_ref = 2.0 * math.pi * f
     wpos = w_ref > 0.0
+    # proportional pitch law: theta = k (-phi_dot cos(chi) / w + phi sin(chi)); none if w <= 0
+    kp = pgain if wpos else 0.0
+    ci = cph * (1.0 / w_ref if wpos else 0.0)
     u2 = abs(U) * abs(U)
     half_c = 0.5 * chord
     nia = n * ia
@@ -175,18 +183,22 @@ def blade_block(
     for k in range(T):
         # ---- pitch kinematics of the sample (pitch_kinematics)
         a_ = pd[k]
-        b_ = w_ref * phi[k]
         ad = pdd[k]
-        m2 = a_ * a_ + b_ * b_
-        inv_m2 = 1.0 / m2 if m2 > _RATE_EPS2 else 0.0
-        inv_m = math.sqrt(inv_m2)
-        s_ = -a_ * inv_m
-        c_ = b_ * inv_m
-        th1 = (w_ref * a_ * a_ - ad * b_) * inv_m2
-        sin_p = s_ * cph + c_ * sph
-        cos_p = c_ * cph - s_ * sph
-        theta = amp * sin_p
-        thd = amp * cos_p * th1
+        if proportional:
+            theta = kp * (-a_ * ci + phi[k] * sph)
+            thd = kp * (-ad * ci + a_ * sph)
+        else:
+            b_ = w_ref * phi[k]
+            m2 = a_ * a_ + b_ * b_
+            inv_m2 = 1.0 / m2 if m2 > _RATE_EPS2 else 0.0
+            inv_m = math.sqrt(inv_m2)
+            s_ = -a_ * inv_m
+            c_ = b_ * inv_m
+            th1 = (w_ref * a_ * a_ - ad * b_) * inv_m2
+            sin_p = s_ * cph + c_ * sph
+            cos_p = c_ * cph - s_ * sph
+            theta = amp * sin_p
+            thd = amp * cos_p * th1
         ct = math.cos(theta)
         st = math.sin(theta)
         cphi = 0.0 if modal else math.cos(phi[k])

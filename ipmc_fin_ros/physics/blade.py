@@ -16,12 +16,21 @@ normal to the element's local span; +z of the fin frame at rest):
   - *rigid* (a rigid plate rotating by the flap angle ``phi``, the paper's form): ``v_s = r
     phi_dot``, ``dv_s/dt = r phi_ddot``, ``psi = phi``;
 
-* **pitch** about the leading edge, ``theta = theta0 sin(Theta + chi)`` with the flap's
-  instantaneous phase ``Theta = atan2(-phi_dot, w phi)`` (``w = 2 pi f_ref``; for ``phi = phi0
-  cos wt`` exactly ``Theta = wt``) and the pitch phase ``chi``: ``chi = 0`` leads the leading edge
-  into the stroke (feathering, the paper's pitch), ``chi = pi`` reverses the sign; ``theta > 0``
-  tilts the leading edge towards ``-s``. Chord unit vector ``e_c = (cos th, -sin th)`` (towards the
-  leading edge), normal ``e_n = (sin th, cos th)``;
+* **pitch** about the leading edge, driven by the flap; two laws (``pitch_law``):
+
+  - ``"proportional"`` (the fin designs' default): passive, coupled twist that scales with the
+    flap, ``theta = k (-phi_dot cos(chi) / w + phi sin(chi))``, ``k = theta0 / phi_ref``, ``w =
+    2 pi f_ref`` -- linear in the flap; for ``phi = phi0 cos wt`` exactly ``theta = (phi0 /
+    phi_ref) theta0 sin(wt + chi)``: ``theta0`` at the reference flap ``phi_ref``, half of it at
+    half the flap, none without flap (and none without a reference frequency, ``f_ref = 0``);
+  - ``"fixed"`` (the paper's prescribed kinematics, and the only law before): ``theta = theta0
+    sin(Theta + chi)`` locked to the flap's instantaneous phase ``Theta = atan2(-phi_dot, w phi)``
+    (for ``phi = phi0 cos wt`` exactly ``Theta = wt``): the full ``theta0`` at any non-zero flap.
+
+  The two agree exactly for a sinusoidal flap of amplitude ``phi_ref``. The pitch phase ``chi``:
+  ``chi = 0`` leads the leading edge into the stroke (feathering, the paper's pitch), ``chi = pi``
+  reverses the sign; ``theta > 0`` tilts the leading edge towards ``-s``. Chord unit vector ``e_c =
+  (cos th, -sin th)`` (towards the leading edge), normal ``e_n = (sin th, cos th)``;
 * **circulatory force** from the velocity of the chord point ``xi_c c`` behind the leading edge
   (``xi_c = 3/4``: thin-aerofoil / Pistolesi point, so that the pitch-rate normal velocity
   ``xi_c c theta_dot`` is included), ``V_c = (U, v_s) + xi_c c theta_dot e_n``: chordwise ``v_x =
@@ -78,6 +87,7 @@ from ipmc_fin_ros.physics.coefficients import (
 __all__ = [
     "BLADE_MODELS",
     "COEFFICIENT_SETS",
+    "PITCH_LAWS",
     "BladeElementModel",
     "BladeForces",
     "CycleMean",
@@ -88,6 +98,7 @@ __all__ = [
     "WagnerState",
     "flap_angle_from_tip",
     "get_coefficients",
+    "check_pitch_law",
     "pitch_from_flap",
     "pitch_kinematics",
     "wagner_jones",
@@ -98,6 +109,10 @@ ComplexArray = npt.NDArray[np.complex128]
 
 #: Blade-model variants: ``"v2"`` (issue 11, default) and ``"v1"`` (the model before it).
 BLADE_MODELS = ("v2", "v1")
+
+#: Pitch laws: ``"proportional"`` (pitch scales with the flap) and ``"fixed"`` (full pitch
+#: amplitude at any flap, locked to the flap's phase; the paper's prescribed kinematics).
+PITCH_LAWS = ("proportional", "fixed")
 
 _VARIANTS: dict[str, dict[str, object]] = {
     "v2": {
@@ -138,6 +153,44 @@ def wagner_jones(s: npt.ArrayLike) -> FloatArray:
     return np.asarray(1.0 - 0.165 * np.exp(-0.0455 * s_arr) - 0.335 * np.exp(-0.3 * s_arr))
 
 
+def check_pitch_law(law: str, reference_flap: float | None) -> float:
+    """Validate a pitch law and its reference flap; return the proportional gain ``k``.
+
+    Parameters
+    ----------
+    law : {"proportional", "fixed"}
+        The pitch law (module docstring).
+    reference_flap : float or None
+        Reference flap amplitude ``phi_ref`` [rad], in (0, pi/2); needed by ``"proportional"``,
+        ignored by ``"fixed"``.
+
+    Returns
+    -------
+    float
+        ``1 / phi_ref`` [1/rad] for ``"proportional"`` (the gain per unit pitch amplitude), 0 for
+        ``"fixed"``.
+
+    Raises
+    ------
+    ipmc_fin_ros.errors.ConfigError
+        Unknown law, or a missing / out-of-range reference flap for ``"proportional"``.
+    """
+    if law not in PITCH_LAWS:
+        raise ConfigError("pitch_law", f"must be one of {PITCH_LAWS}, got {law!r}")
+    if law == "fixed":
+        return 0.0
+    try:
+        ref = float(reference_flap)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ConfigError(
+            "reference_flap", f"the proportional pitch law needs one in (0, pi/2) rad, got "
+            f"{reference_flap!r}"
+        ) from None
+    if not (math.isfinite(ref) and 0.0 < ref < math.pi / 2):
+        raise ConfigError("reference_flap", f"must be in (0, pi/2) rad, got {reference_flap!r}")
+    return 1.0 / ref
+
+
 def pitch_kinematics(
     phi: npt.ArrayLike,
     phi_dot: npt.ArrayLike,
@@ -146,10 +199,19 @@ def pitch_kinematics(
     frequency_hz: float | npt.ArrayLike,
     amplitude: float,
     phase: float = 0.0,
+    *,
+    law: str = "fixed",
+    reference_flap: float | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Pitch angle, rate and acceleration locked to the flap's instantaneous phase.
+    """Pitch angle, rate and acceleration driven by the flap (the module docstring's two laws).
 
-    ``theta = theta0 sin(Theta + chi)`` with ``Theta = atan2(-phi_dot, w phi)``, ``w = 2 pi f``.
+    ``law="proportional"``: ``theta = k (-phi_dot cos(chi) / w + phi sin(chi))``, ``k = theta0 /
+    phi_ref``, ``w = 2 pi f``; ``theta_dot = k (-phi_ddot cos(chi) / w + phi_dot sin(chi))``,
+    ``theta_ddot = k (-phi_dddot cos(chi) / w + phi_ddot sin(chi))`` (linear in the flap, exact
+    derivatives). For ``phi = phi0 cos wt``: ``theta = (phi0 / phi_ref) theta0 sin(wt + chi)``
+    exactly. All zero where ``f <= 0`` (no reference stroke rate: no pitch).
+
+    ``law="fixed"``: ``theta = theta0 sin(Theta + chi)`` with ``Theta = atan2(-phi_dot, w phi)``.
     With ``a = phi_dot``, ``b = w phi``, ``m^2 = a^2 + b^2``: ``Theta_dot = (w a^2 - a' b) / m^2``,
     ``Theta_ddot = (w a a' - a'' b - Theta_dot 2 a (a' + w b)) / m^2``; ``theta_dot = theta0
     cos(Theta + chi) Theta_dot``, ``theta_ddot = theta0 (cos(Theta + chi) Theta_ddot - sin(Theta +
@@ -163,16 +225,42 @@ def pitch_kinematics(
     frequency_hz : float or array_like
         Reference (drive) frequency f [Hz].
     amplitude : float
-        Pitch amplitude theta0 [rad].
+        Pitch amplitude theta0 [rad] (at the reference flap for ``"proportional"``).
     phase : float
         Pitch phase chi [rad]: 0 = leading edge into the stroke (feathering), pi = reversed.
+    law : {"fixed", "proportional"}
+        Pitch law (default ``"fixed"``, the phase-locked law).
+    reference_flap : float, optional
+        Reference flap amplitude phi_ref [rad] of ``"proportional"`` (required there).
 
     Returns
     -------
     theta, theta_dot, theta_ddot : ndarray
         Pitch [rad] (positive = leading edge towards -s, nose down at phi = 0), rate [rad/s] and
         acceleration [rad/s^2].
+
+    Raises
+    ------
+    ipmc_fin_ros.errors.ConfigError
+        Unknown law, or ``"proportional"`` without a reference flap in (0, pi/2).
     """
+    gain = check_pitch_law(law, reference_flap)
+    cp, sp = math.cos(phase), math.sin(phase)
+    if law == "proportional":
+        k = amplitude * gain
+        w = 2.0 * math.pi * np.asarray(frequency_hz, dtype=float)
+        ok = w > 0.0
+        inv_w = np.where(ok, 1.0 / np.where(ok, w, 1.0), 0.0)
+        kk = np.where(ok, k, 0.0)
+        ci = cp * inv_w
+        theta = kk * (-np.asarray(phi_dot, dtype=float) * ci + np.asarray(phi, dtype=float) * sp)
+        theta_dot = kk * (
+            -np.asarray(phi_ddot, dtype=float) * ci + np.asarray(phi_dot, dtype=float) * sp
+        )
+        theta_ddot = kk * (
+            -np.asarray(phi_dddot, dtype=float) * ci + np.asarray(phi_ddot, dtype=float) * sp
+        )
+        return np.asarray(theta), np.asarray(theta_dot), np.asarray(theta_ddot)
     a = np.asarray(phi_dot, dtype=float)
     w = 2.0 * math.pi * np.asarray(frequency_hz, dtype=float)
     b = w * np.asarray(phi, dtype=float)
@@ -186,7 +274,6 @@ def pitch_kinematics(
     c_ = b * inv_m
     th1 = (w * a * a - ad * b) * inv_m2
     th2 = (w * a * ad - add * b - th1 * 2.0 * a * (ad + w * b)) * inv_m2
-    cp, sp = math.cos(phase), math.sin(phase)
     sin_p = s_ * cp + c_ * sp
     cos_p = c_ * cp - s_ * sp
     theta = amplitude * sin_p
@@ -202,8 +289,11 @@ def pitch_from_flap(
     frequency_hz: float | npt.ArrayLike,
     amplitude: float,
     phase: float = 0.0,
+    *,
+    law: str = "fixed",
+    reference_flap: float | None = None,
 ) -> tuple[FloatArray, FloatArray]:
-    """Pitch angle and rate locked to the flap (see :func:`pitch_kinematics`).
+    """Pitch angle and rate driven by the flap (see :func:`pitch_kinematics`).
 
     Parameters
     ----------
@@ -212,17 +302,25 @@ def pitch_from_flap(
     frequency_hz : float or array_like
         Reference (drive) frequency f [Hz]; ``w = 2 pi f``.
     amplitude : float
-        Pitch amplitude theta0 [rad].
+        Pitch amplitude theta0 [rad] (at the reference flap for ``"proportional"``).
     phase : float
         Pitch phase chi [rad] (0 = nose into the stroke).
+    law : {"fixed", "proportional"}
+        Pitch law (default ``"fixed"``).
+    reference_flap : float, optional
+        Reference flap amplitude phi_ref [rad] of ``"proportional"``.
 
     Returns
     -------
     theta, theta_dot : ndarray
         Pitch [rad] (positive = leading edge towards -s, nose down at phi = 0) and its rate [rad/s].
-        For ``phi = phi0 cos wt`` and ``chi = 0``: ``theta = theta0 sin wt`` exactly.
+        For ``phi = phi0 cos wt`` and ``chi = 0``: ``theta = theta0 sin wt`` exactly (``"fixed"``;
+        ``"proportional"`` at ``phi0 = phi_ref``, else scaled by ``phi0 / phi_ref``).
     """
-    th, thd, _ = pitch_kinematics(phi, phi_dot, phi_ddot, 0.0, frequency_hz, amplitude, phase)
+    th, thd, _ = pitch_kinematics(
+        phi, phi_dot, phi_ddot, 0.0, frequency_hz, amplitude, phase,
+        law=law, reference_flap=reference_flap,
+    )
     return th, thd
 
 
@@ -564,13 +662,21 @@ class BladeElementModel:
     n_elements : int
         Number of spanwise elements N (midpoint rule).
     pitch_amplitude : float
-        Pitch amplitude theta0 [rad], in [0, pi/2).
+        Pitch amplitude theta0 [rad], in [0, pi/2) (at the reference flap for the
+        ``"proportional"`` law).
     coefficients : str or ForceCoefficients
         Force-coefficient set name (see ``COEFFICIENT_SETS``) or a set object.
     water_density : float
         Water density rho [kg/m^3].
     pitch_phase : float
         Pitch phase chi [rad] (0 = leading edge into the stroke; pi = reversed sign).
+    pitch_law : {"fixed", "proportional"}
+        Pitch law (module docstring): ``"fixed"`` (default here: the full ``theta0`` at any flap,
+        the paper's prescribed kinematics) or ``"proportional"`` (``theta0`` at the reference
+        flap, linear in the flap; the fin designs' default, :func:`blade_model_for
+        <ipmc_fin_ros.physics.response.blade_model_for>`).
+    reference_flap : float, optional
+        Reference flap amplitude phi_ref [rad] of the ``"proportional"`` law, in (0, pi/2).
     blade_model : {"v2", "v1"}
         Variant; sets the defaults of the five options below (``docs/blade.md``).
     wagner : bool
@@ -596,7 +702,7 @@ class BladeElementModel:
     ------
     ipmc_fin_ros.errors.ConfigError
         Non-positive sizes, bad element count, pitch amplitude outside [0, pi/2), unknown set or
-        option.
+        option, unknown pitch law or a proportional law without a reference flap in (0, pi/2).
     """
 
     def __init__(
@@ -609,6 +715,8 @@ class BladeElementModel:
         water_density: float = 998.0,
         *,
         pitch_phase: float = 0.0,
+        pitch_law: str = "fixed",
+        reference_flap: float | None = None,
         blade_model: str = "v2",
         wagner: bool = True,
         wagner_on_drag: bool | None = None,
@@ -635,6 +743,13 @@ class BladeElementModel:
         if not math.isfinite(chi):
             raise ConfigError("pitch_phase", f"must be a finite angle [rad], got {pitch_phase!r}")
         self.pitch_phase = chi
+        gain = check_pitch_law(pitch_law, reference_flap)
+        self.pitch_law = pitch_law
+        self.reference_flap: float | None = None
+        if gain != 0.0:
+            self.reference_flap = float(reference_flap)  # type: ignore[arg-type]
+        #: Pitch per flap angle of the proportional law, ``theta0 / phi_ref`` [-] (0 if fixed).
+        self.pitch_gain = th0 * gain
         if blade_model not in _VARIANTS:
             raise ConfigError("blade_model", f"must be one of {BLADE_MODELS}, got {blade_model!r}")
         self.blade_model = blade_model
@@ -717,7 +832,15 @@ class BladeElementModel:
         v2_added = self.added_mass_form == "impulse"
 
         theta, theta_dot, theta_ddot = pitch_kinematics(
-            phi, phi_dot, phi_ddot, phi_dddot, f_hz, self.pitch_amplitude, self.pitch_phase
+            phi,
+            phi_dot,
+            phi_ddot,
+            phi_dddot,
+            f_hz,
+            self.pitch_amplitude,
+            self.pitch_phase,
+            law=self.pitch_law,
+            reference_flap=self.reference_flap,
         )
         ct = np.cos(theta)
         st = np.sin(theta)
@@ -1165,11 +1288,11 @@ class BladeElementModel:
 
         Rigid plate (``shape=None``): flap ``phi = phi0 cos(2 pi f t)``. Modal (``shape`` given):
         tip deflection ``W0 cos(2 pi f t)`` with ``W0 = L tan(phi0)``, the elements on the complex
-        shape, the pitch locked to ``phi = atan(w_tip / L)``. Two cycles are computed at
-        ``n_samples`` midpoint samples per cycle (``t_k = (k + 1/2) / (n f)``); the first settles
-        the Wagner state (v2 starts it as if the motion had begun long ago, so that elements whose
-        flow never reverses have Phi = 1; v1 starts from rest), the second is averaged (the
-        rectangle rule on a periodic signal).
+        shape, the pitch driven by ``phi = atan(w_tip / L)`` (the model's pitch law). Two cycles are
+        computed at ``n_samples`` midpoint samples per cycle (``t_k = (k + 1/2) / (n f)``); the
+        first settles the Wagner state (v2 starts it as if the motion had begun long ago, so that
+        elements whose flow never reverses have Phi = 1; v1 starts from rest), the second is
+        averaged (the rectangle rule on a periodic signal).
 
         Parameters
         ----------
@@ -1326,5 +1449,6 @@ class BladeElementModel:
             f"BladeElementModel(length={self.length!r}, chord={self.chord!r}, "
             f"n_elements={self.n_elements}, pitch_amplitude={self.pitch_amplitude!r}, "
             f"coefficients={self.coefficient_set!r}, water_density={self.water_density!r}, "
-            f"pitch_phase={self.pitch_phase!r}, blade_model={self.blade_model!r})"
+            f"pitch_phase={self.pitch_phase!r}, pitch_law={self.pitch_law!r}, "
+            f"reference_flap={self.reference_flap!r}, blade_model={self.blade_model!r})"
         )

@@ -29,7 +29,9 @@ __all__ = [
     "Electrical",
     "FinDesign",
     "KINEMATICS",
+    "PITCH_LAW_NAMES",
     "RANGES",
+    "REFERENCE_FLAP_VOLTAGE",
     "Water",
     "available_designs",
     "check_frequency",
@@ -52,6 +54,7 @@ RANGES: dict[str, tuple[float, float, str]] = {
     "density": (100.0, 30000.0, "kg/m^3"),
     "pitch_amplitude": (0.0, math.radians(80.0), "rad"),
     "pitch_phase": (-2.0 * math.pi, 2.0 * math.pi, "rad"),
+    "reference_flap": (math.radians(0.01), math.radians(60.0), "rad"),
     "coupling.d0": (1.0e-15, 1.0e-3, "m/V"),
     "coupling.corner_frequency": (1.0e-3, 1.0e5, "Hz"),
     "coupling.order": (0.1, 4.0, "-"),
@@ -79,6 +82,12 @@ _HYDRO = ("sader", "four_coefficient")
 KINEMATICS = ("modal", "rigid")
 #: Blade-element model variants (``ipmc_fin_ros.physics.blade.BLADE_MODELS``).
 BLADE_MODEL_NAMES = ("v2", "v1")
+#: Pitch laws (``ipmc_fin_ros.physics.blade.PITCH_LAWS``): the pitch scales with the flap
+#: (``"proportional"``, default) or is the full amplitude at any flap (``"fixed"``).
+PITCH_LAW_NAMES = ("proportional", "fixed")
+#: Drive amplitude [V] whose resonant flap is a design's reference flap when the file gives none
+#: (the paper's operating point: 10 deg pitch at the 6 V resonance).
+REFERENCE_FLAP_VOLTAGE = 6.0
 
 
 @dataclass(frozen=True)
@@ -178,10 +187,19 @@ class FinDesign:
     coupling : Coupling
         d(w).
     pitch_amplitude : float
-        Pitch amplitude theta0 [rad].
+        Pitch amplitude theta0 [rad] (``"proportional"``: at the reference flap).
     pitch_phase : float
-        Pitch phase chi [rad]: ``theta = theta0 sin(wt + chi)`` for the flap ``phi0 cos wt``; 0 =
-        leading edge into the stroke (feathering), pi = the opposite sign.
+        Pitch phase chi [rad]: ``theta = theta0 sin(wt + chi)`` for the flap ``phi0 cos wt``
+        (``"proportional"``: times ``phi0 / phi_ref``); 0 = leading edge into the stroke
+        (feathering), pi = the opposite sign.
+    pitch_law : str
+        ``'proportional'`` (default: passive, coupled twist, linear in the flap; ``theta0`` at
+        ``reference_flap``) or ``'fixed'`` (``theta0`` at any non-zero flap, locked to its phase;
+        the paper's prescribed kinematics, kept for comparison). ``docs/blade.md`` section 2.
+    reference_flap : float
+        Flap amplitude phi_ref [rad] at which the proportional law pitches by ``pitch_amplitude``
+        (the shipped designs: their own flap at 6 V at resonance). A changed beam keeps the gain
+        ``theta0 / phi_ref`` (pitch per flap), not the 10 deg. Unused by ``'fixed'``.
     kinematics : str
         Blade-element kinematics: ``'modal'`` (the beam's own deflected shape, default) or
         ``'rigid'`` (a rigid plate rotating by ``atan(w_tip / L)``, the paper's form).
@@ -221,6 +239,8 @@ class FinDesign:
     coupling: Coupling
     pitch_amplitude: float = math.radians(10.0)
     pitch_phase: float = 0.0
+    pitch_law: str = "proportional"
+    reference_flap: float = math.radians(4.0)
     kinematics: str = "modal"
     blade_model: str = "v2"
     n_modes: int = 3
@@ -298,6 +318,7 @@ class FinDesign:
             "density": self.density,
             "pitch_amplitude": self.pitch_amplitude,
             "pitch_phase": self.pitch_phase,
+            "reference_flap": self.reference_flap,
             "coupling.d0": self.coupling.d0,
             "coupling.corner_frequency": self.coupling.corner_frequency,
             "coupling.order": self.coupling.order,
@@ -328,6 +349,10 @@ class FinDesign:
         if self.hydro_function not in _HYDRO:
             raise ConfigError(
                 "hydro_function", f"must be one of {_HYDRO}, got {self.hydro_function!r}"
+            )
+        if self.pitch_law not in PITCH_LAW_NAMES:
+            raise ConfigError(
+                "pitch_law", f"must be one of {PITCH_LAW_NAMES}, got {self.pitch_law!r}"
             )
         if self.kinematics not in KINEMATICS:
             raise ConfigError("kinematics", f"must be one of {KINEMATICS}, got {self.kinematics!r}")
@@ -624,6 +649,16 @@ def load_design(name_or_path: str, *, use_calibration: bool = True) -> FinDesign
         pitch_phase = 0.0
         prov["pitch_phase"] = "est: default 0 deg (quadrature, nose into the stroke; physics.md)"
     kinematics = str(_value(kin["shape"], "kinematics", prov)) if "shape" in kin else "modal"
+    if "pitch_law" in kin:
+        pitch_law = str(_value(kin["pitch_law"], "pitch_law", prov))
+    else:
+        pitch_law = "proportional"
+        prov["pitch_law"] = "est: default proportional (passive twist scales with the flap)"
+    ref_flap: float | None = None
+    if "reference_flap_deg" in kin:
+        ref_flap = math.radians(
+            _to_float(_value(kin["reference_flap_deg"], "reference_flap", prov), "reference_flap")
+        )
 
     model = dict(data.get("model", {}) or {})
     drive = dict(data.get("drive", {}) or {})
@@ -643,6 +678,7 @@ def load_design(name_or_path: str, *, use_calibration: bool = True) -> FinDesign
         coupling=Coupling(**{k: _to_float(v, f"coupling.{k}") for k, v in cvals.items()}),
         pitch_amplitude=pitch,
         pitch_phase=pitch_phase,
+        pitch_law=pitch_law,
         kinematics=kinematics,
         blade_model=str(model.get("blade_model", "v2")),
         n_modes=_to_int(model.get("n_modes", 3), "n_modes"),
@@ -659,7 +695,17 @@ def load_design(name_or_path: str, *, use_calibration: bool = True) -> FinDesign
         electrical=electrical,
         provenance=prov,
     )
-    return design.validate()
+    if ref_flap is None:
+        # no reference flap in the file: the design's own resonant flap at 6 V (the value the
+        # shipped files state; test_design checks them against it)
+        from ipmc_fin_ros.physics.response import model_reference_flap
+
+        ref_flap = model_reference_flap(design.validate())
+        prov["reference_flap"] = (
+            f"est: computed at load, the model's resonant flap at {REFERENCE_FLAP_VOLTAGE:g} V "
+            f"({math.degrees(ref_flap):.4g} deg; response.model_reference_flap)"
+        )
+    return dataclasses.replace(design, reference_flap=ref_flap).validate()
 
 
 def _load_electrical(node: Any, prov: dict[str, str]) -> Electrical | None:

@@ -28,6 +28,7 @@ parameter).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -46,6 +47,7 @@ __all__ = [
     "batch_natural_frequency",
     "batch_span_shape",
     "blade_model_for",
+    "model_reference_flap",
     "batch_resonance",
     "batch_tip_response",
     "design_arrays",
@@ -591,8 +593,40 @@ class FinModel:
         return np.asarray(cm.thrust, dtype=float)
 
 
+def model_reference_flap(design: FinDesign, voltage: float = 6.0) -> float:
+    """The design's own flap amplitude at its resonance for a drive amplitude [rad].
+
+    ``atan(|w_tip| / L)`` at the peak of ``|w_tip / V|`` near the first mode
+    (:meth:`FinModel.peak_response`), for ``voltage`` (default 6 V, the paper's operating point,
+    whatever the design's ``max_voltage``). The shipped designs' ``reference_flap`` is this value
+    (their proportional pitch law then pitches by ``pitch_amplitude`` at 6 V at resonance).
+
+    Parameters
+    ----------
+    design : FinDesign
+        The fin.
+    voltage : float
+        Drive amplitude [V] (> 0).
+
+    Returns
+    -------
+    float
+        Flap amplitude [rad].
+
+    Raises
+    ------
+    ConfigError
+        A non-positive or non-finite voltage.
+    """
+    v = float(voltage)
+    if not (math.isfinite(v) and v > 0.0):
+        raise ConfigError("voltage", f"must be a finite number > 0 V, got {voltage!r}")
+    _, gain = batch_resonance(**design_arrays(design.validate()))
+    return float(np.arctan(float(gain) * v / design.length))
+
+
 def blade_model_for(design: FinDesign, **overrides: Any) -> Any:
-    """The blade-element model of a design (planform, pitch, coefficients, variant, water).
+    """The blade-element model of a design (planform, pitch law, coefficients, variant, water).
 
     Parameters
     ----------
@@ -616,6 +650,8 @@ def blade_model_for(design: FinDesign, **overrides: Any) -> Any:
         "coefficients": design.force_coefficients,
         "water_density": design.water.density,
         "pitch_phase": design.pitch_phase,
+        "pitch_law": design.pitch_law,
+        "reference_flap": design.reference_flap,
         "blade_model": design.blade_model,
     }
     kw.update(overrides)

@@ -22,13 +22,14 @@ voltages to the tip outputs), then calls the blade-element model vectorised over
 (in cache-sized chunks, Wagner state carried).
 
 The flap angle handed to the blade model is ``phi = atan(w_tip / L)`` with its exact first three
-time derivatives from the state derivative (``x' = A x + B V``, ``x'' = A x'``, ``x''' = A x''``
-for a held voltage): it is the pitch law's phase reference and, with the ``'rigid'`` kinematics,
-the rotation of the rigid plate. With the ``'modal'`` kinematics (default) the blade elements move
-with the beam's own deflected shape at their midpoints ``r_i``: ``w(r_i) = sum_k phi_k(r_i/L) q_k +
-R(r_i) M`` (``R``: the static residual of the truncated modes, as in the frequency response), its
-slope likewise, and the rates from the same state derivatives -- one output matrix over the state
-trajectory of the block.
+time derivatives from the state derivative (``x' = A x + B V``, ``x'' = A x'``, ``x''' = A x''`` for
+a held voltage): it drives the pitch law (the design's ``pitch_law``: proportional to it, or locked
+to its phase; ``f_r`` is the law's reference frequency, always > 0 here) and, with the ``'rigid'``
+kinematics, the rotation of the rigid plate. With the ``'modal'`` kinematics (default) the blade
+elements move with the beam's own deflected shape at their midpoints ``r_i``: ``w(r_i) = sum_k
+phi_k(r_i/L) q_k + R(r_i) M`` (``R``: the static residual of the truncated modes, as in the
+frequency response), its slope likewise, and the rates from the same state derivatives -- one output
+matrix over the state trajectory of the block.
 
 The strip's current (``FinBlock.current``) comes from its electrical ladder
 (:class:`~ipmc_fin_ros.physics.electrical.CircuitStepper`, built from ``design.electrical``),
@@ -315,6 +316,7 @@ class _KernelBlade:
                 bem.chord,
                 bem.length,
                 *cpar,
+                bem.pitch_gain,
             ],
             dtype=np.float64,
         )
@@ -331,6 +333,7 @@ class _KernelBlade:
                 0 if co.kind == "sinusoidal" else 1,
                 modal,
                 True,
+                bem.pitch_law == "proportional",
             ],
             dtype=np.int64,
         )
@@ -339,8 +342,8 @@ class _KernelBlade:
     @classmethod
     def structure_only(cls) -> _KernelBlade:
         """Switches for a simulator without the blade model (forces NaN)."""
-        bp = np.zeros(20)
-        bf = np.zeros(11, dtype=np.int64)
+        bp = np.zeros(21)
+        bf = np.zeros(12, dtype=np.int64)
         return cls(bp, bf, np.zeros(0))
 
     def load(self, state: WagnerState | None) -> None:
@@ -657,6 +660,8 @@ class FinSimulator:
                 d.n_elements,
                 d.pitch_amplitude,
                 d.pitch_phase,
+                d.pitch_law,
+                d.reference_flap,
                 d.kinematics,
                 d.blade_model,
                 d.force_coefficients,

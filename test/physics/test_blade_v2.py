@@ -81,12 +81,17 @@ def test_v1_rigid_option_reproduces_the_pre_issue_numbers() -> None:
                 got[k].extend(getattr(fr, k))
         for k, v in got.items():
             assert _rel(np.array(v), c[k], float(np.max(np.abs(c[k])))) < 1e-10, k
+    # the code before issue 11 had only the phase-locked ("fixed") pitch law: the designs' runs
+    # reproduce it with that law (the proportional law scales the pitch with the flap)
     for c in REF["fin_model"]:
-        d = load_design(c["design"]).replace(blade_model="v1", kinematics="rigid")
+        d = load_design(c["design"]).replace(
+            blade_model="v1", kinematics="rigid", pitch_law="fixed"
+        )
         t = FinModel(d).mean_thrust(np.array(c["speeds"]), c["voltage"], c["frequency_hz"])
         assert _rel(t, c["mean_thrust"], float(np.max(np.abs(c["mean_thrust"])))) < 1e-10
     c = REF["simulator"][0]
-    sim = FinSimulator(load_design("baseline").replace(blade_model="v1", kinematics="rigid"),
+    sim = FinSimulator(load_design("baseline").replace(blade_model="v1", kinematics="rigid",
+                                                       pitch_law="fixed"),
                        dt=c["dt"], reference_frequency=c["reference_frequency"])
     k = np.arange(c["n"])
     blk = sim.step_block(c["voltage_amplitude"] * np.cos(2 * math.pi * 2.8 * (k + 0.5) * 1e-3),

@@ -5,7 +5,8 @@ the fallback without numba); ``jit=True`` the numba kernel. Driven with the same
 two must give every output and every state carried between blocks to 1e-12 of the signal's
 scale: every design, still water (every element's Wagner growth restarts at each stroke
 reversal), a speed at which only the outer span's flow reverses, a speed at which none does,
-odd block sizes across the kernel's chunks, the model variants, run-time changes, state moved
+odd block sizes across the kernel's chunks, the model variants, both pitch laws (the designs'
+proportional one and the phase-locked ``fixed`` one), run-time changes, state moved
 between the two, single steps. (The kernel replaces the reference's block Toeplitz maps by the
 step recursion and sums in its own order: they agree to ~1e-13, not bit for bit.)
 """
@@ -167,6 +168,10 @@ def test_block_boundaries(baseline, speed: float) -> None:
         {"pitch_phase": 1.0},
         {"pitch_phase": math.pi},
         {"pitch_amplitude": 0.0},
+        {"pitch_law": "fixed"},
+        {"pitch_law": "fixed", "pitch_phase": 1.0},
+        {"pitch_law": "fixed", "kinematics": "rigid", "blade_model": "v1"},
+        {"reference_flap": math.radians(1.0)},
         {"electrical": None},
     ],
     ids=lambda c: ",".join(f"{k}={v}" for k, v in c.items()),
@@ -178,6 +183,22 @@ def test_variants(baseline, changes: dict) -> None:
         ref_b, jit_b, _ = _run(ref, jit, [100] * 20, speed)
         _compare_blocks(ref_b, jit_b)
         _compare_states(ref, jit)
+
+
+@pytest.mark.parametrize("name", ["baseline", "gomphosus_varius"])
+def test_pitch_laws_away_from_the_reference_flap(name: str) -> None:
+    """Both pitch laws at 2 V (a third of the reference flap), where they differ: the kernel
+    follows the law it is given (proportional: a third of the pitch; fixed: all of it)."""
+    thrust = {}
+    for law in ("proportional", "fixed"):
+        d = load_design(name).replace(pitch_law=law)
+        ref, jit = _pair(d, dt=1e-3)
+        ref_b, jit_b, _ = _run(ref, jit, [100] * 30, 0.0, amplitude=2.0)
+        _compare_blocks(ref_b, jit_b)
+        _compare_states(ref, jit)
+        thrust[law] = np.concatenate([b.thrust for b in jit_b])[-1000:].mean()
+    # the comparison means something: the two laws give different thrusts here
+    assert abs(thrust["proportional"] - thrust["fixed"]) > 0.05 * abs(thrust["fixed"])
 
 
 def test_run_time_changes(baseline) -> None:
