@@ -89,28 +89,30 @@ def test_thrust_map_is_the_blade_model_at_its_nodes_and_within_each_cell() -> No
     assert 0.5 < tm.centre_of_thrust / load_design(FISH).length < 1.0
 
 
-def test_the_fish_fins_thrust_is_made_by_the_pitch_and_falls_with_the_flap_at_speed() -> None:
-    """What the map must carry (docs/guidance.md section 1): the prescribed 10 deg pitch is on at
-    any non-zero flap, and its 3/4-chord rate is 2x the Gomphosus fin's tip stroke speed at full
-    amplitude (docs/blade.md section 3), so even the floor amplitude gives a large part of the top
-    thrust at rest; at a cruising speed a larger flap makes the flow over more elements reverse,
-    which resets their lift: the thrust falls as the amplitude grows. The baseline strip (pitch
-    rate 0.25 of its stroke speed) is flap-dominated."""
+def test_the_fish_fins_thrust_grows_with_the_flap_at_rest_and_dips_at_speed() -> None:
+    """What the map must carry (docs/guidance.md section 1, docs/blade.md section 2): the pitch is
+    passive twist proportional to the flap (10 deg at the 6 V resonant flap), so at rest the
+    thrust of every fin -- the fish fins, whose pitch dominates, as the flap-dominated baseline
+    strip -- grows with the amplitude from zero: both the stroke and the pitch scale with the
+    flap and the forces are at least quadratic in them, so the floor amplitude (5 % of the
+    largest) gives well under 1 % of the top thrust. (Under the earlier fixed 10 deg pitch the
+    fish fins' floor gave over 30 % of it.) At a cruising speed the thrust is not monotone in the
+    amplitude: a larger flap makes the flow over more elements reverse, which resets their lift
+    and adds the stroke's drag, so it dips below the floor's before the largest flaps win."""
     fish, base = model_for(FISH), model_for("baseline")
-    t_floor, t_cap = (fish.thrust_map.thrust_at(a, 0.0)
-                      for a in (fish.amplitude_floor, fish.amplitude_cap))
-    assert t_floor > 0.3 * t_cap
-    b_floor, b_cap = (base.thrust_map.thrust_at(a, 0.0)
-                      for a in (base.amplitude_floor, base.amplitude_cap))
-    assert b_floor < 0.1 * b_cap
+    for m in (fish, base):
+        t_floor, t_cap = (m.thrust_map.thrust_at(a, 0.0) for a in (m.amplitude_floor,
+                                                                      m.amplitude_cap))
+        assert 0.0 < t_floor < 0.01 * t_cap
+        a = np.linspace(m.amplitude_floor, m.amplitude_cap, 50)
+        assert np.all(np.diff([m.thrust_map.thrust_at(x, 0.0) for x in a]) > 0.0)
     u = 0.6 * fish.max_speed()
     col = fish.thrust_map.at_speed(u)
-    assert col.thrust(fish.amplitude_cap) < 0.2 * col.bounds(fish.amplitude_floor,
-                                                               fish.amplitude_cap)[1]
+    lo, hi = col.bounds(fish.amplitude_floor, fish.amplitude_cap)
+    assert lo < col.thrust(fish.amplitude_floor) < hi
     # the inverse returns, of the amplitudes giving a thrust, the one nearest the fin's (a thrust
-    # between the floor's and the peak's is given on the rising and on the falling branch)
-    t_mid = 0.5 * (col.thrust(fish.amplitude_floor)
-                   + col.bounds(fish.amplitude_floor, fish.amplitude_cap)[1])
+    # between the dip's and the floor's is given on the falling and on the rising branch)
+    t_mid = 0.5 * (col.thrust(fish.amplitude_floor) + lo)
     sols = [col.amplitude_for(t_mid, fish.amplitude_floor, fish.amplitude_cap, near)
             for near in (fish.amplitude_floor, fish.amplitude_cap)]
     for a in sols:
@@ -142,8 +144,13 @@ def test_a_steady_turn_of_the_model_is_a_steady_state_of_the_vehicle() -> None:
     assert st.r == pytest.approx(r, rel=1e-6)
     # the turn at the largest steady rate needs all the fins' yaw authority
     assert abs(m.turn_moment(u, r)) == pytest.approx(m.yaw_authority(u), rel=1e-6)
-    # above some rate the Munk moment of the sway outweighs the damping: the fins steer against
-    assert m.turn_moment(u, r) < 0.0 < m.yaw_damping(r)
+    # above some speed and rate the Munk moment of the sway (~ u v, v ~ u r) outweighs the yaw
+    # damping: at the top speed the fins steer against the turn. (With the pitch proportional to
+    # the flap the cruise speed, 0.6 x the top, is 3x lower than under the earlier fixed pitch,
+    # and there the damping still outweighs it.)
+    u_top = float(us[np.argmin(np.abs(us - m.max_speed()))])
+    r_top = m.max_yaw_rate(u_top)
+    assert m.turn_moment(u_top, r_top) < 0.0 < m.yaw_damping(r_top)
 
 
 def test_the_bare_body_is_directionally_unstable_at_the_rate_the_model_says() -> None:
@@ -178,8 +185,11 @@ def test_the_bare_body_is_directionally_unstable_at_the_rate_the_model_says() ->
 def test_speeds_follow_from_the_thrust_and_the_drag(design: str) -> None:
     """Top speed: the best amplitude's thrust against the drag; the open-loop cruise (both fins
     at the cap) is slower where the thrust falls with the flap. Slowest speed with the fins on:
-    the least thrust against the drag (above zero for the fish fins, whose pitch thrusts at any
-    amplitude)."""
+    the least thrust against the drag -- near zero for every fin now that the pitch scales with
+    the flap (at the 5 % floor amplitude the thrust is under 1 % of the top, the drag grows at
+    least linearly with the speed: under a tenth of the top speed). Under the earlier fixed
+    10 deg pitch the fish fins could not go slower than 4.6-8.5 mm/s, and reached 2.3-3.3 cm/s
+    on the pitch of a barely flapping fin; now 5.8-8.6 mm/s, faster than the baseline strip."""
     m = model_for(design)
     vp = m.vehicle
     u_top = m.max_speed()
@@ -193,7 +203,7 @@ def test_speeds_follow_from_the_thrust_and_the_drag(design: str) -> None:
         # the README's thrust-drag balance of the default mission (1.9 mm/s)
         assert u_top == pytest.approx(1.9e-3, rel=0.05) and u_min < 0.2 * u_top
     else:
-        assert 0.01 < u_top < 0.05 and 0.1 * u_top < u_min < 0.5 * u_top
+        assert 2.0 * model_for("baseline").max_speed() < u_top < 0.05 and u_min < 0.1 * u_top
 
 
 def test_allocation_meets_feasible_demands_and_gives_yaw_priority() -> None:
@@ -250,7 +260,12 @@ def test_the_linearised_sway_yaw_heading_loop_is_stable_at_the_cruise_speed(desi
 
 def test_the_stability_checks_can_fail() -> None:
     """The same loop with the yaw bandwidth four times the rule's is unstable; and the Scarus fin
-    (its drive's envelope lags 2.4 s) at 0.6 x its top speed, above its stable speed, is too."""
+    (its drive's envelope lags 2.4 s) on a body well above the speed where the body's divergence
+    reaches the yaw loop's bandwidth (3x; the divergence grows with the speed) is too. With the
+    pitch proportional to the flap the Scarus vehicle's top speed (5.8 mm/s) is below that speed,
+    so its stable speed is its top speed; under the earlier fixed pitch it cruised at 2.3x it."""
+    from scipy.optimize import brentq
+
     m = model_for(FISH)
     u = 0.6 * m.max_speed()
     g0 = design_gains(m, 0.1, operating_speed=u)
@@ -258,9 +273,11 @@ def test_the_stability_checks_can_fail() -> None:
     assert np.max(yaw_loop_poles(m, g, u, 0.1).real) > 0.0
     s = model_for("scarus_frenatus")
     gs = design_gains(s, 0.1)
-    u_fast = 0.6 * s.max_speed()
-    assert u_fast > s.stable_speed(gs.yaw_rate_bandwidth)
-    assert np.max(yaw_loop_poles(s, gs, u_fast, 0.1).real) > 0.0
+    bw = gs.yaw_rate_bandwidth
+    u_div = brentq(lambda x: s.directional_instability(x) - bw, 1e-6, 1.0)
+    assert s.stable_speed(bw) == pytest.approx(min(u_div, s.max_speed()), rel=1e-6)
+    assert np.max(yaw_loop_poles(s, gs, 0.6 * s.max_speed(), 0.1).real) < 0.0
+    assert np.max(yaw_loop_poles(s, gs, 3.0 * u_div, 0.1).real) > 0.0
 
 
 def test_model_refuses_a_vehicle_without_a_left_and_right_fin() -> None:
