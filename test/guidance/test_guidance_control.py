@@ -211,8 +211,15 @@ def test_the_munk_feedforward_keeps_a_faster_body_in_hand() -> None:
 
 def test_heading_setpoint_wraps_the_short_way_round() -> None:
     """From east to 170 deg is a left turn; to -170 deg a right turn (ENU, counter-clockwise
-    positive): the yaw rate has the sign of the shorter way."""
+    positive): the yaw rate has the sign of the shorter way throughout the turn (from 5 s, when
+    the fins' moment has built up, while the error exceeds 5 deg), and the turn ends there.
+    (With the pitch proportional to the flap the vehicle cruises 3x slower and turns faster
+    than under the earlier fixed pitch: the turn is over within 60 s, so the window is the
+    turn's, not a fixed 60-120 s.)"""
     for target, sign in ((170.0, 1.0), (-170.0, -1.0)):
         _, tr = run(f"heading:{target}", 120.0)
-        mid = (tr.t > 60.0) & (tr.t < 120.0)
+        e = heading_error_deg(tr, math.radians(target))
+        mid = (tr.t > 5.0) & (np.abs(e) > 5.0)
+        assert np.count_nonzero(mid) > 100          # a turn of more than 10 s
         assert np.all(np.sign(tr.r[mid]) == sign)
+        assert abs(e[-1]) < BAND_DEG
