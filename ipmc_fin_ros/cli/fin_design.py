@@ -76,6 +76,10 @@ def main(argv: list[str] | None = None) -> int:
         fn = model.natural_frequencies()
         zeta = model.damping_ratios()
         fr, tip, flap = model.peak_response(v)
+        # the pitch amplitude at this flap (docs/blade.md section 2): proportional to it, or fixed
+        pitch = design.pitch_amplitude
+        if design.pitch_law == "proportional":
+            pitch *= flap / design.reference_flap
         cm = model.mean_forces(np.array(speeds), v, fr)
         thrust = np.atleast_1d(cm.thrust)
         out = {
@@ -93,6 +97,9 @@ def main(argv: list[str] | None = None) -> int:
             "resonance_frequency_hz": fr,
             "peak_tip_deflection_m": tip,
             "peak_flapping_angle_deg": math.degrees(flap),
+            "pitch_law": design.pitch_law,
+            "reference_flap_deg": math.degrees(design.reference_flap),
+            "pitch_amplitude_deg": math.degrees(pitch),
             "speeds_m_s": speeds,
             "mean_thrust_n": [float(x) for x in thrust],
             "mean_thrust_pair_n": [2.0 * float(x) for x in thrust],
@@ -124,6 +131,15 @@ def main(argv: list[str] | None = None) -> int:
         w(
             f"at {v:g} V: peak tip deflection {tip * 1e3:.3f} mm, flapping angle "
             f"{math.degrees(flap):.2f} deg\n"
+        )
+        w(
+            f"pitch ({design.pitch_law}): {math.degrees(pitch):.2f} deg"
+            + (
+                f" ({math.degrees(design.pitch_amplitude):g} deg at the reference flap "
+                f"{math.degrees(design.reference_flap):.3f} deg)\n"
+                if design.pitch_law == "proportional"
+                else " at any flap\n"
+            )
         )
         w(
             "mean thrust over a full cycle, one fin, coefficient set "

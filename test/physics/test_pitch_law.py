@@ -222,3 +222,32 @@ def test_a_switched_off_fin_stops_thrusting_with_its_flap(name: str) -> None:
     flap_off = float(np.max(np.abs(off.flapping_angle[win])))
     assert flap_off < math.exp(-3.0) * flap_on  # the ring-down the bound rests on
     assert float(np.mean(np.abs(off.thrust[win]))) < math.exp(-3.0) * driven
+
+
+def test_fin_design_reports_the_pitch_at_the_drive(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """``fin_design --json``: the law, the reference flap and the pitch amplitude at this drive
+    (proportional: theta0 x flap / reference flap; fixed: theta0 at any flap)."""
+    import json
+
+    from ipmc_fin_ros.cli import fin_design
+
+    def run_cli(design: str, volts: float) -> dict:
+        assert fin_design.main(["--design", design, "--voltage", str(volts), "--speeds", "0",
+                                "--json"]) == 0
+        return json.loads(capsys.readouterr().out)
+
+    d = load_design("gomphosus_varius")
+    for volts in (2.0, 6.0):
+        out = run_cli("gomphosus_varius", volts)
+        assert out["pitch_law"] == "proportional"
+        assert out["reference_flap_deg"] == pytest.approx(math.degrees(d.reference_flap))
+        flap = math.radians(out["peak_flapping_angle_deg"])
+        assert out["pitch_amplitude_deg"] == pytest.approx(10.0 * flap / d.reference_flap)
+    assert out["pitch_amplitude_deg"] == pytest.approx(10.0, rel=0.01)  # 6 V: the paper's
+    src = (ROOT / "config" / "designs" / "gomphosus_varius.yaml").read_text()
+    p = tmp_path / "fixed.yaml"
+    p.write_text(src.replace("{value: proportional,", "{value: fixed,"))
+    out = run_cli(str(p), 2.0)
+    assert out["pitch_law"] == "fixed" and out["pitch_amplitude_deg"] == pytest.approx(10.0)
