@@ -236,6 +236,27 @@ def write_table(rows: Sequence[Mapping[str, Any]], out_dir: str | Path) -> tuple
     return csv_path, json_path
 
 
+#: How a figure is shown (the table keeps SI units): key suffix -> (label, scale).
+_DISPLAY = {
+    "resonance_hz": ("resonance found [Hz]", 1.0),
+    "flapping_amplitude_rad": ("flap amplitude [deg]", 180.0 / math.pi),
+    "mean_thrust_n": ("mean thrust [uN]", 1e6),
+    "final_speed_m_s": ("final speed [mm/s]", 1e3),
+    "distance_m": ("distance [m]", 1.0),
+    "drive_amplitude_v": ("drive amplitude [V]", 1.0),
+    "locked_at_s": ("locked at [s]", 1.0),
+    "final_yaw_rad": ("final yaw [deg]", 180.0 / math.pi),
+}
+
+
+def _display(figure: str) -> tuple[str, float]:
+    """``(axis label, scale)`` of a figure key (``fin.left.mean_thrust_n`` -> uN)."""
+    head, _, key = figure.rpartition(".")
+    label, scale = _DISPLAY.get(key, (key.replace("_", " "), 1.0))
+    who = head.replace("fin.", "").replace(".", " ")
+    return (f"{who}: {label}" if who else label), scale
+
+
 def plot_sweep(rows: Sequence[Mapping[str, Any]], axes: Sequence[str], path: str | Path,
                figures: Sequence[str] = ("fin.left.resonance_hz",
                                          "fin.left.flapping_amplitude_rad",
@@ -259,7 +280,10 @@ def plot_sweep(rows: Sequence[Mapping[str, Any]], axes: Sequence[str], path: str
         label = ", ".join(f"{o}={v}" for o, v in zip(others, key)) or None
         xs = [r.get(x_name) for r in grp]
         for ax, f in zip(axs, figures):
+            scale = _display(f)[1]
             ys = [r.get(f) for r in grp]
+            ys = [y * scale if isinstance(y, (int, float)) and not isinstance(y, bool) else y
+                  for y in ys]
             pts = [(x, y) for x, y in zip(xs, ys) if isinstance(y, (int, float))]
             if not pts:
                 continue
@@ -268,7 +292,7 @@ def plot_sweep(rows: Sequence[Mapping[str, Any]], axes: Sequence[str], path: str
             ax.plot([str(p[0]) if not numeric_x else p[0] for p in pts], [p[1] for p in pts],
                     "o-", label=label)
     for ax, f in zip(axs, figures):
-        ax.set_ylabel(f.replace("fin.", "").replace("_", " "), fontsize=8)
+        ax.set_ylabel(_display(f)[0], fontsize=8)
         ax.grid(True, alpha=0.3)
     axs[-1].set_xlabel(x_name)
     if others:
@@ -308,9 +332,10 @@ def main_sweep(args: Any) -> int:
             print(f"{swept}: error: {r['error']}")
         else:
             res, thr = r["fin.left.resonance_hz"], r["fin.left.mean_thrust_n"]
+            spd = r["vehicle.final_speed_m_s"]
             print(f"{swept}: resonance {res if res is None else f'{res:.3f}'} Hz, mean thrust "
-                  f"{thr if thr is None else f'{thr * 1e3:.4f}'} mN, final speed "
-                  f"{r['vehicle.final_speed_m_s']}")
+                  f"{thr if thr is None else f'{thr * 1e6:.3f}'} uN, final speed "
+                  f"{spd if spd is None else f'{spd * 1e3:.3f}'} mm/s")
     print(f"table: {csv_path}, {json_path}; plot: {png}")
     return 1 if any(r["error"] for r in rows) else 0
 
