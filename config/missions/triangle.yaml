@@ -1,17 +1,17 @@
-# Three waypoints in odom (ENU, m): a right-angled triangle of 3 m legs from the origin (the
+# Three waypoints in odom (ENU, m): a right-angled triangle of 1.5 m legs from the origin (the
 # vehicle starts at the origin facing east), then the fins off at the last point (the start).
-# Sized for a fish fin on the default body (docs/guidance.md): at 1 cm/s the guidance's tightest
-# turn is about 0.8 m (the Munk moment of a turn's sway needs the fins' counter-moment), so the
-# legs are a few turning radii long; a leg takes some five minutes. A fish-fin vehicle cannot
-# stop with its fins flapping (their pitch thrusts at any amplitude: at least 7.4 mm/s), hence
-# `end: stop` rather than keeping station.
+# No speed and no radius: the guidance's cruise speed (cruise_fraction x the design's model top
+# speed, capped at its stable speed: 5.1 mm/s for a fish fin on the default body, whose top speed
+# is 8.4 mm/s with the pitch proportional to the flap) and its turning radius at that speed as
+# the acceptance radius (u / r_lim(u): 5 cm there), so the mission scales with the fins it flies.
+# The legs are some thirty turning radii and about five minutes long (docs/guidance.md); the
+# 135 deg corner is the hard part (the Munk moment of the turn's sway needs the fins'
+# counter-moment). `end: stop`: the fins off after the last point.
 name: triangle
-description: "three waypoints, 3 m legs with 90 and 135 deg turns, at 1 cm/s, then stop"
+description: "three waypoints, 1.5 m legs with 90 and 135 deg turns, at the cruise speed, then stop"
 kind: waypoints
-acceptance_radius: 0.8       # m (the guidance's turning radius at 1 cm/s: the next leg starts a turn early)
-speed: 0.01                  # m/s along the legs
 end: stop                    # fins off after the last point
 waypoints:
-  - [3.0, 0.0]
-  - [3.0, 3.0]
+  - [1.5, 0.0]
+  - [1.5, 1.5]
   - [0.0, 0.0]

@@ -435,7 +435,8 @@ class FinController:
         speed : float
             Measured surge speed over ground [m/s] (the speed loop's).
         speed_setpoint : float
-            Surge speed setpoint over ground [m/s] (>= 0).
+            Surge speed setpoint over ground [m/s] (< 0: backwards over ground, which in still
+            water is the fins' least thrust and in a current from ahead a slower swim).
         water_surge, water_sway : float
             Surge and sway through the water [m/s] (FLU): the fins' free stream, the drag, the
             Munk moment. Default: ``speed`` and 0 (still water, no sideslip known).

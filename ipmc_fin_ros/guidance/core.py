@@ -336,9 +336,9 @@ class GuidanceCore(StepCore):
         else:
             w = self._water
             u_r, v_r = (w.u, w.v) if w is not None else (o.u, o.v)
-            # coasting: hold the yaw rate at zero and ask for no speed (the least thrust)
-            e_psi = 0.0 if law.coast else wrap_pi(law.heading - o.yaw)
-            ctl = self.controller.update(dt, e_psi, o.r, o.u, 0.0 if law.coast else law.speed,
+            # coasting (the point behind): back towards it, law.speed <= 0
+            e_psi = wrap_pi(law.heading - o.yaw)
+            ctl = self.controller.update(dt, e_psi, o.r, o.u, law.speed,
                                          water_surge=u_r, water_sway=v_r)
             cmds = {f"command_{s}": self._command(True, ctl.amplitude[s]) for s in SIDES}
         tx, ty = law.target if law.target is not None else (o.x, o.y)

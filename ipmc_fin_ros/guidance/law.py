@@ -15,10 +15,12 @@
   by drag alone, and coasting from ``u`` covers ``u tau_u``.
 * :class:`StationKeeper` — keep station at a point. Outside ``r_out`` it heads for the point;
   inside ``r_in`` it follows the line through the point along the heading it arrived with, the
-  speed set by the distance still ahead (``u_d = e_a / tau_u``, >= 0); with the point behind it, it
-  coasts with both fins at the floor. In a current the vehicle is swept downstream, heads back
-  (which points it into the current) and the speed loop's integrator finds the thrust that holds
-  it there; the ILOS integral removes a sideways drift.
+  speed set by the distance still ahead (``u_d = e_a / tau_u``); with the point behind it, it
+  keeps the line of sight and backs towards it over ground, ``u_d = e_a / tau_u < 0`` (in still
+  water the fins' least thrust, as they cannot reverse; in a current the water carries it back). In a
+  current the vehicle is swept downstream, heads back (which points it into the current) and the
+  speed loop's integrator finds the thrust that holds it there; the ILOS integral removes a
+  sideways drift.
 """
 
 from __future__ import annotations
@@ -202,11 +204,17 @@ class StationKeeper:
                              target=self.point, distance=d)
         g = self.hold_heading
         ahead = dx * math.cos(g) + dy * math.sin(g)
-        if ahead <= 0.0:
-            return LawOutput(heading=yaw, speed=0.0, mode="coast", coast=True,
-                             target=self.point, distance=d)
         far = (px + math.cos(g), py + math.sin(g))
         psi, e = self.los.update(x, y, self.point, far, self.speed, dt)
+        if ahead <= 0.0:
+            # back over ground at the distance over tau_u: in still water the least thrust (the
+            # fins do not reverse), in a current a swim a little slower than the water, which
+            # carries the body back. The heading stays on the hold line's line of sight: in a
+            # current the swim's direction sets the sideways drift (a setpoint of 0 with the
+            # heading frozen held the body beside the point, drifting sideways for ever)
+            return LawOutput(heading=psi, speed=max(ahead / self.time_constant, -self.speed),
+                             mode="coast", coast=True, target=self.point, cross_track=e,
+                             distance=d)
         return LawOutput(heading=psi, speed=min(self.speed, ahead / self.time_constant),
                          mode="hold", target=self.point, cross_track=e, distance=d)
 

@@ -10,11 +10,13 @@ Three pieces, all computed once when the guidance starts:
   voltage slew rate.
 * :class:`ThrustMap` — the cycle-mean thrust and thrust moment of one fin flapping at resonance,
   tabulated over amplitude and forward speed by the blade-element model
-  (:meth:`~ipmc_fin_ros.physics.blade.BladeElementModel.cycle_mean`) as it is: with the design's
-  prescribed pitch (10 deg at any flapping amplitude, ``docs/blade.md``) the thrust of the fish fins
-  is made mostly by the pitch, and at speed it *falls* as the flapping grows (a larger stroke makes
-  the flow reverse, which resets the lift); the map is therefore not monotone in the amplitude, and
-  its inverse returns the amplitude nearest a given one (:meth:`SpeedColumn.amplitude_for`).
+  (:meth:`~ipmc_fin_ros.physics.blade.BladeElementModel.cycle_mean`) as it is: the design's pitch
+  is passive twist proportional to the flap (``pitch_law: proportional``, ``docs/blade.md`` §2:
+  the design's 10 deg at its 6 V resonant flap, nothing without flap), so at rest the thrust
+  grows with the amplitude (about as its 2.4-2.8th power) and a fin at the floor amplitude barely
+  thrusts; at speed a slowly flapping fin drags (negative thrust) and the thrust need not be
+  monotone in the amplitude everywhere (where the flow over the fin stops reversing), so the
+  inverse returns the amplitude nearest a given one (:meth:`SpeedColumn.amplitude_for`).
 * :class:`GuidanceModel` — the two fins on the body: the surge force and yaw moment they can
   produce (forward and backward thrust within what the amplitudes give at the speed; the yaw moment
   of a fin about the body origin is its thrust times the lever ``|y_root| + r_T``, with ``r_T`` the
@@ -49,10 +51,16 @@ SLEW_RATE = 5.0
 #: [-]: faster drops let the fin's ring-down dominate the drive's phase measurement and the drive
 #: re-identifies its resonance (measured on the in-process drive and fin, docs/guidance.md).
 DECAY_FRACTION = 0.25
-#: Smallest tabulated non-zero amplitude, as a fraction of the largest [-]: the blade model pitches
-#: the fin by its full pitch amplitude at any non-zero flap, so every amplitude below this one gives
-#: its thrust (the map holds the value there; zero is the still fin).
+#: Smallest tabulated non-zero amplitude, as a fraction of the largest [-]: below it the map holds
+#: the value there (zero is the still fin). With the pitch proportional to the flap the thrust there
+#: is ~1e-7 of the largest, so the hold changes nothing the guidance commands (its floor is 5 %).
 MIN_AMPLITUDE_FRACTION = 1e-3
+#: Largest relative error of the linear interpolation of the yaw-rate table at an interval's
+#: midpoint or quarter points before the interval is halved [-] (:meth:`GuidanceModel.max_yaw_rate`).
+RATE_TABLE_TOLERANCE = 0.02
+#: Narrowest interval of the yaw-rate table, relative to its speed [-]: the width to which a jump
+#: of the largest yaw rate is located.
+RATE_TABLE_RESOLUTION = 1e-3
 
 
 @dataclass(frozen=True)
@@ -145,8 +153,8 @@ class SpeedColumn:
     """Thrust, moment and ripple against amplitude at one speed (plain-float interpolation).
 
     The amplitudes are ``0`` (the still fin) and then evenly spaced from the smallest tabulated
-    non-zero amplitude ``a_1``; below ``a_1`` every non-zero amplitude has the value at ``a_1`` (the
-    pitch is on at any flap), between nodes the values are linear in the amplitude.
+    non-zero amplitude ``a_1``; below ``a_1`` every non-zero amplitude has the value at ``a_1``
+    (a tiny flap), between nodes the values are linear in the amplitude.
 
     Parameters
     ----------
@@ -257,7 +265,8 @@ class ThrustMap:
     speeds : ndarray
         Forward speeds [m/s], ``(nu,)``, from 0.
     thrust : ndarray
-        Mean thrust [N], ``(na, nu)``, the blade model's (not monotone in the amplitude).
+        Mean thrust [N], ``(na, nu)``, the blade model's (not monotone in the amplitude at
+        every speed).
     moment : ndarray
         Mean ``sum r dT`` about the fin root [N m], ``(na, nu)``.
     ripple : ndarray
@@ -505,20 +514,48 @@ class GuidanceModel:
     def min_speed(self) -> float:
         """Slowest steady straight speed while the fins flap: both at their least thrust [m/s].
 
-        0 when the least thrust at rest is not positive. Above 0 (the fish fins: the prescribed
-        pitch makes thrust at any amplitude) the vehicle cannot go slower with its fins on.
+        0 when the least thrust at rest is not positive. With the pitch proportional to the
+        flap the fish fins at the floor amplitude thrust ~1e-3 of their largest: a fraction of a
+        mm/s (under the earlier fixed pitch it was 7.4 mm/s on G. varius).
         """
         return terminal_speed(self.vehicle, lambda u: 2.0 * self.thrust_range(max(u, 0.0))[0],
                               u_max=float(self.thrust_map.speeds[-1]))
 
     def _rate_table(self) -> tuple[Array, Array]:
+        """``(u, r_max(u))`` on the thrust map's speeds, refined where linear interpolation errs.
+
+        ``r_max(u)`` has a jump (see :meth:`max_yaw_rate`): interpolating across it between two
+        tabulated speeds would overstate the rate just above the jump (by 2x on the G. varius
+        fin). Every interval whose midpoint or quarter points differ from the linear interpolation
+        by more than :data:`RATE_TABLE_TOLERANCE` of the rate is halved, down to
+        :data:`RATE_TABLE_RESOLUTION`,
+        so the jump is located to that width and the table elsewhere is within the tolerance.
+        """
         if "u" not in self._rates:
             u_top = self.max_speed()
             us = self.thrust_map.speeds
-            us = us[us <= 1.5 * max(u_top, 1e-4)]
-            rates = np.array([self._max_rate_at(float(u)) for u in us])
-            self._rates["u"], self._rates["r"] = us, rates
+            nodes = [(float(u), self._max_rate_at(float(u)))
+                     for u in us[us <= 1.5 * max(u_top, 1e-4)]]
+            table = [nodes[0]]
+            for (u0, r0), (u1, r1) in zip(nodes[:-1], nodes[1:]):
+                table.extend(self._refine(u0, r0, u1, r1)[1:])
+            self._rates["u"] = np.array([u for u, _ in table])
+            self._rates["r"] = np.array([r for _, r in table])
         return self._rates["u"], self._rates["r"]
+
+    def _refine(self, u0: float, r0: float, u1: float, r1: float
+                ) -> list[tuple[float, float]]:
+        """``[(u0, r0), ..., (u1, r1)]`` with midpoints inserted where interpolation errs."""
+        if u1 - u0 <= RATE_TABLE_RESOLUTION * max(u1, 1e-6):
+            return [(u0, r0), (u1, r1)]
+        # the midpoint and the quarter points (a curve with an inflection can pass the midpoint)
+        pts = [(u0 + f * (u1 - u0), f) for f in (0.25, 0.5, 0.75)]
+        rs = [self._max_rate_at(u) for u, _ in pts]
+        um, rm = pts[1][0], rs[1]
+        if all(abs(r - (r0 + f * (r1 - r0))) <= RATE_TABLE_TOLERANCE * max(abs(r), 1e-9)
+               for (_, f), r in zip(pts, rs)):
+            return [(u0, r0), (um, rm), (u1, r1)]
+        return self._refine(u0, r0, um, rm)[:-1] + self._refine(um, rm, u1, r1)
 
     def _max_rate_at(self, u: float) -> float:
         auth = self.yaw_authority(u)
@@ -540,7 +577,14 @@ class GuidanceModel:
 
         The largest ``r`` such that every steady turn up to it needs a fin moment
         (:meth:`turn_moment`: yaw damping less the Munk moment of the turn's sway) within the yaw
-        authority at that speed (:meth:`yaw_authority`). Tabulated on the thrust map's speeds.
+        authority at that speed (:meth:`yaw_authority`). The turn moment first dips below zero
+        (the Munk moment ~ ``u^2 r`` before the quadratic damping takes over) and the dip deepens
+        with speed while the authority falls: above the speed where the dip reaches the
+        authority (G. varius: about 5.8 mm/s) the rate is the dip's first crossing, well below the
+        damping branch's (0.04 against 0.17 rad/s there): ``r_max(u)`` jumps down. Turns between
+        the two branches cannot be held (the Munk moment outruns the fins), so the lower is the
+        rate a controller can sweep through. Tabulated on the thrust map's speeds, refined where
+        linear interpolation errs (the jump located to 0.1 %, :meth:`_rate_table`).
         """
         us, rs = self._rate_table()
         return float(np.interp(max(speed, 0.0), us, rs))
@@ -659,6 +703,7 @@ def guidance_model(design: FinDesign, vehicle: VehicleParams, voltage_limit: flo
                          * dm.amplitude_max, levers=levers)
 
 
-__all__ = ["DECAY_FRACTION", "LOCKIN_CYCLES", "MIN_AMPLITUDE_FRACTION", "SLEW_RATE",
+__all__ = ["DECAY_FRACTION", "LOCKIN_CYCLES", "MIN_AMPLITUDE_FRACTION", "RATE_TABLE_RESOLUTION",
+           "RATE_TABLE_TOLERANCE", "SLEW_RATE",
            "DriveModel", "GuidanceModel", "SpeedColumn", "ThrustMap", "drive_model",
            "guidance_model", "thrust_map"]

@@ -2,8 +2,9 @@
 
 Bands are derived from the gains and the model (the rate-limited slew plus five heading time
 constants, the speed loop's bandwidth, the least thrust the fins can give), not fitted to the
-runs. Speeds are what the default body reaches with the Gomphosus fin: from 7.4 mm/s (the least
-thrust of its pitching fins) to 2.6 cm/s; the guidance cruises at 0.6 x the top speed.
+runs. Speeds are what the default body reaches with the Gomphosus fin at 6 V, its pitch
+proportional to the flap: from a fraction of a mm/s (the floor amplitude's thrust) to 8.4 mm/s;
+the guidance cruises at 0.6 x the top speed (5.1 mm/s).
 """
 
 from __future__ import annotations
@@ -14,25 +15,34 @@ import numpy as np
 import pytest
 from guidance_helpers import FISH, heading_error_deg, make_core, model_for, run, settle_time
 
+from scipy.optimize import brentq
+
 from ipmc_fin_ros.guidance import HeadingSpeedValue
+from ipmc_fin_ros.vehicle import WaterCurrent, load_vehicle_params
 
 BAND_DEG = 0.5
 
 
 def test_heading_step_settles_in_the_predicted_time_without_overshoot_or_oscillation() -> None:
+    """30 deg at t = 60 s at the cruise speed. The settling bound is the slew at the yaw-rate
+    limit plus five heading time constants 1 / k_psi. At the cruise speed (5.1 mm/s with the
+    pitch proportional to the flap) the demand k_psi x 30 deg is below the rate limit, so the
+    step is in the heading loop's linear range: once the yaw-rate loop (w_r = 4 k_psi) has taken
+    over, the heading error decays as exp(-k_psi t) (a rate loop that does not deliver its demand,
+    or the wrong gain, changes that rate)."""
     core, tr = run("heading_step", 400.0)            # 0 deg, then 30 deg at t = 60 s
     g, m = core.gains, core.model
     e = heading_error_deg(tr, math.radians(30.0))
     after = tr.t >= 60.0
-    # the slew at the yaw-rate limit at the speed it turns at, then the heading loop's approach
-    mid = (tr.t > 70.0) & (tr.t < 110.0)
-    u_turn = float(np.mean(tr.u[mid]))
-    r_lim = g.rate_limit_fraction * m.max_yaw_rate(u_turn)
+    r_lim = g.rate_limit_fraction * m.max_yaw_rate(core.cruise_speed)
     t_pred = 60.0 + math.radians(30.0 - BAND_DEG) / r_lim + 5.0 / g.heading_gain
     ts = settle_time(tr.t[after], e[after], BAND_DEG)
     assert 60.0 < ts <= t_pred, (ts, t_pred)
-    # the slew is at the yaw-rate limit (not slower: the rate loop delivers it)
-    assert np.mean(tr.r[mid]) == pytest.approx(r_lim, rel=0.05)
+    # the linear range: the demand never reaches the limit, and the error decays at k_psi
+    assert g.heading_gain * math.radians(30.0) < r_lim
+    decay = after & (np.abs(e) < 10.0) & (np.abs(e) > 1.0)
+    rate = -np.polyfit(tr.t[decay], np.log(np.abs(e[decay])), 1)[0]
+    assert rate == pytest.approx(g.heading_gain, rel=0.15)
     # no overshoot beyond the band, and no sustained oscillation once settled
     assert -np.min(e[after]) < BAND_DEG
     late = tr.t > ts + 50.0
@@ -125,25 +135,44 @@ def test_a_lower_speed_is_reached_with_the_least_thrust_without_undershoot() -> 
     assert abs(np.mean(err[tr.t[after] > 330.0])) < 0.005
 
 
-def test_speed_anti_windup_prevents_the_long_overshoot() -> None:
-    """A setpoint near the top speed keeps the fins at their largest thrust for a minute:
-    without anti-windup the integrator grows all that time and the speed overshoots."""
-    u_d = 0.95 * min(model_for(FISH).max_speed(), make_core("heading:0").stable_speed)
+def test_speed_anti_windup_prevents_the_long_overshoot(tmp_path) -> None:
+    """A setpoint 1.3 x the top speed (one the fins cannot give: the diagnostics warn) for 300 s,
+    then 0.6 x the top speed, in one heading schedule (a new setpoint would reset the
+    integrators). The fins sit at their largest thrust while the speed error persists: without
+    anti-windup the speed integrator grows all that time and then holds the fins up for minutes
+    after the lower setpoint; with it the body decelerates as the model's least thrust allows
+    (M_u u' = 2 T_min(u) - X_d(u), integrated here) and the speed loop settles within three of
+    its time constants 1 / w_u. (Near the top speed rather than above it, as under the earlier
+    fixed pitch, the thrust margin is too small to wind the integrator up noticeably.)"""
+    m = model_for(FISH)
+    u1, u2 = 1.3 * m.max_speed(), 0.6 * m.max_speed()
+    f = tmp_path / "steps.yaml"
+    f.write_text(f"kind: heading\nschedule:\n  - {{t: 0.0, heading_deg: 0.0, speed: {u1}}}\n"
+                 f"  - {{t: 300.0, heading_deg: 0.0, speed: {u2}}}\n")
     out = {}
     for aw in (True, False):
-        _, tr = run("heading:0", 600.0, speed=u_d, anti_windup=aw)
-        err = (tr.u - u_d) / u_d
-        out[aw] = (float(np.max(err)), float(np.sum(err > 0.015) * 0.1))
-    assert out[True][0] < 0.015 and out[True][1] == 0.0
-    assert out[False][0] > 0.03 and out[False][1] > 30.0     # what it prevents
+        core, tr = run(f"file:{f}", 700.0, anti_windup=aw)
+        after = tr.t > 300.0
+        err = (tr.u[after] - u2) / u2
+        out[aw] = float(np.sum(err > 0.03) * 0.1)           # time above the new setpoint
+        if aw:
+            u, t_free = float(tr.u[np.searchsorted(tr.t, 300.0)]), 0.0
+            while u > 1.03 * u2:
+                u += 0.01 * (2 * m.thrust_range(u)[0] - m.surge_drag(u)) / m.surge_mass
+                t_free += 0.01
+            bound = t_free + 3.0 / core.gains.speed_bandwidth
+    assert out[True] < bound
+    assert out[False] > 3.0 * bound                          # what it prevents
 
 
 def test_heading_anti_windup_after_a_saturated_turn() -> None:
-    """A 120 deg turn at the default rate limit (0.8 of the steady maximum): the Munk moment of
-    the turn's sway needs the fins' counter-moment near their authority, so the allocation clips
-    the moment for much of the turn. With back-calculation the turn ends within the band; without
-    it the yaw integrator winds up during the turn, the fins cannot unwind it against the body's
-    divergence, and the vehicle spins out (it does not come back to 120 deg)."""
+    """A 120 deg turn from rest: k_psi x 120 deg is above the rate limit, and the Munk moment
+    of the turn's sway needs the fins' counter-moment near their authority, so the allocation
+    clips the moment during the turn. With back-calculation the turn ends within the band without
+    overshoot; without it the yaw integrator winds up during the turn and, unwinding, carries the
+    heading past 120 deg by more than ten bands. (Under the earlier fixed pitch the faster, wider
+    turn spun out without anti-windup; with the pitch proportional to the flap the vehicle is
+    3x slower, the Munk moment ~ u^2 9x smaller, and the wound-up integrator only overshoots.)"""
     out = {}
     for aw in (True, False):
         _, tr = run("heading:120", 900.0, anti_windup=aw)
@@ -151,7 +180,7 @@ def test_heading_anti_windup_after_a_saturated_turn() -> None:
         late = tr.t > 600.0
         out[aw] = (float(-np.min(e)), float(np.max(np.abs(e[late]))))
     assert out[True][0] < BAND_DEG and out[True][1] < 0.2 * BAND_DEG
-    assert out[False][1] > 90.0
+    assert out[False][0] > 10.0 * BAND_DEG                   # what it prevents
 
 
 def test_integral_action_removes_the_heading_error_of_an_unequal_pair_of_fins() -> None:
@@ -189,24 +218,33 @@ def test_integral_action_removes_the_heading_error_of_an_unequal_pair_of_fins() 
 
 
 def test_the_munk_feedforward_keeps_a_faster_body_in_hand() -> None:
-    """The Munk moment of the sway is cancelled with the measured sway through the water. Where
-    the guidance cruises (divergence at most the yaw loop's bandwidth) the loop is stable either
-    way; at 1.5 x that divergence the linearised loop is stable only with the cancellation, and
-    the Scarus fin (whose stable speed is 8.4 mm/s) told to hold 12.6 mm/s through a 30 deg step
-    ends closer to its heading with it than without."""
+    """The Munk moment of the sway is cancelled with the measured sway through the water.
+
+    Linearised: at 1.5 x the speed where the bare body's divergence reaches the yaw loop's
+    bandwidth the loop is stable only with the cancellation (Scarus, whose slow drive gives the
+    lowest bandwidth). With the pitch proportional to the flap that speed (13 mm/s) is above
+    every design's 6 V top speed (Scarus: 5.8 mm/s), so the stable speed is the top speed and
+    the time-domain check is where a sway is large at a reachable speed: released at rest into a
+    cross current of 0.35 x the top speed, the body meets the water broadside (v = -c through
+    it) while it accelerates, and the cancellation answers the Munk moment at once, where the
+    yaw-rate integral alone must first build it up: the heading error stays under half of what
+    it reaches without."""
     s = model_for("scarus_frenatus")
     from ipmc_fin_ros.guidance.control import design_gains, yaw_loop_poles
 
     g = design_gains(s, 0.1)
-    u = 1.5 * s.stable_speed(g.yaw_rate_bandwidth)
+    u_b = brentq(lambda u: s.directional_instability(u) - g.yaw_rate_bandwidth, 1e-4, 0.5)
+    assert u_b > s.max_speed() and s.stable_speed(g.yaw_rate_bandwidth) == s.max_speed()
+    u = 1.5 * u_b
     assert np.max(yaw_loop_poles(s, g, u, 0.1, munk_feedforward=True).real) < 0.0
     assert np.max(yaw_loop_poles(s, g, u, 0.1, munk_feedforward=False).real) > 0.0
-    late = {}
+    m = model_for(FISH)
+    vp = load_vehicle_params().replace(current=WaterCurrent((0.0, 0.35 * m.max_speed())))
+    worst = {}
     for ff in (True, False):
-        _, tr = run("heading_step", 400.0, design="scarus_frenatus", speed=u, munk_feedforward=ff)
-        e = heading_error_deg(tr, math.radians(30.0))
-        late[ff] = float(np.max(np.abs(e[tr.t > 300.0])))
-    assert late[True] < 0.5 * late[False]
+        _, tr = run("heading:0", 300.0, vehicle=vp, munk_feedforward=ff)
+        worst[ff] = float(np.max(np.abs(heading_error_deg(tr, 0.0))))
+    assert worst[True] < 0.5 * worst[False]
 
 
 def test_heading_setpoint_wraps_the_short_way_round() -> None:

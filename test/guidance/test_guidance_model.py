@@ -153,6 +153,38 @@ def test_a_steady_turn_of_the_model_is_a_steady_state_of_the_vehicle() -> None:
     assert m.turn_moment(u_top, r_top) < 0.0 < m.yaw_damping(r_top)
 
 
+def test_the_largest_yaw_rate_drops_where_the_munk_dip_outgrows_the_fins_and_is_not_smeared(
+) -> None:
+    """``max_yaw_rate(u)`` is the largest rate below which *every* steady turn is within the
+    fins' authority. The turn moment ``N_d(r) - (a_u - a_v) u v_ss`` first dips (the Munk moment
+    of the sway, ~ u^2 r, before the quadratic yaw damping takes over), and the dip deepens as
+    ``u^2`` while the fins' authority falls with speed: above the speed where the dip reaches
+    the authority the largest rate drops to the dip's first crossing (on G. varius, about 5.8
+    mm/s under the proportional pitch: from ~0.17 to ~0.04 rad/s). The table must locate that
+    jump: interpolating across it from the thrust map's speeds overstated the rate just above it
+    by 2x (0.061 instead of 0.034 rad/s at 6 mm/s), which a rate limit then asked the fins for."""
+    m = model_for(FISH)
+    us = np.linspace(0.02, 1.0, 99) * m.max_speed()
+    direct = np.array([m._max_rate_at(float(u)) for u in us])
+    table = np.array([m.max_yaw_rate(float(u)) for u in us])
+    # the table is the direct computation within its tolerance everywhere (jump included)
+    assert np.max(np.abs(table - direct) / direct) < 0.03
+    # the jump is physical: below it the dip stays within the authority, above it it does not
+    rs = np.geomspace(1e-4, 1.0, 400)
+    dip = np.array([min(m.turn_moment(float(u), float(r)) for r in rs) for u in us])
+    auth = np.array([m.yaw_authority(float(u)) for u in us])
+    inside = -dip < auth
+    assert inside[0] and not inside[-1]
+    k = int(np.argmin(inside))                           # first speed whose dip exceeds it
+    assert inside[:k].all() and not inside[k:].any()
+    assert direct[k] < 0.5 * direct[k - 1]               # the largest rate jumps down there
+    # below the jump the turn is limited by the damping branch (the moment is +authority),
+    # above it by the dip (the moment is -authority)
+    for i, sign in ((k - 1, 1.0), (k, -1.0)):
+        u = float(us[i])
+        assert m.turn_moment(u, float(direct[i])) == pytest.approx(sign * auth[i], rel=1e-3)
+
+
 def test_the_bare_body_is_directionally_unstable_at_the_rate_the_model_says() -> None:
     """Released straight at the cruise speed with a small yaw rate and no fins, the body turns
     away (the Munk moment of the sideslip the turn makes); the sideslip-yaw motion grows at the
