@@ -17,10 +17,10 @@
   inside ``r_in`` it follows the line through the point along the heading it arrived with, the
   speed set by the distance still ahead (``u_d = e_a / tau_u``); with the point behind it, it
   keeps the line of sight and backs towards it over ground, ``u_d = e_a / tau_u < 0`` (in still
-  water the fins' least thrust, as they cannot reverse; in a current the water carries it back). In a
-  current the vehicle is swept downstream, heads back (which points it into the current) and the
-  speed loop's integrator finds the thrust that holds it there; the ILOS integral removes a
-  sideways drift.
+  water the fins' least thrust, as they cannot reverse; in a current the water carries it back).
+  In a current the vehicle is swept downstream, heads back (which points it into the current)
+  and the speed loop's integrator finds the thrust that holds it there; the ILOS integral
+  removes a sideways drift.
 """
 
 from __future__ import annotations

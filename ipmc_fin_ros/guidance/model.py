@@ -56,7 +56,8 @@ DECAY_FRACTION = 0.25
 #: is ~1e-7 of the largest, so the hold changes nothing the guidance commands (its floor is 5 %).
 MIN_AMPLITUDE_FRACTION = 1e-3
 #: Largest relative error of the linear interpolation of the yaw-rate table at an interval's
-#: midpoint or quarter points before the interval is halved [-] (:meth:`GuidanceModel.max_yaw_rate`).
+#: midpoint or quarter points before the interval is halved [-]
+#: (:meth:`GuidanceModel.max_yaw_rate`).
 RATE_TABLE_TOLERANCE = 0.02
 #: Narrowest interval of the yaw-rate table, relative to its speed [-]: the width to which a jump
 #: of the largest yaw rate is located.

@@ -14,7 +14,6 @@ import math
 import numpy as np
 import pytest
 from guidance_helpers import FISH, heading_error_deg, make_core, model_for, run, settle_time
-
 from scipy.optimize import brentq
 
 from ipmc_fin_ros.guidance import HeadingSpeedValue
