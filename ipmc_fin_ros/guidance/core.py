@@ -65,6 +65,9 @@ from ipmc_fin_ros.vehicle import VehicleParams
 NAN = float("nan")
 #: Seconds without odometry in closed loop before the status is WARN.
 ODOM_GRACE = 1.0
+#: Lookahead (and default acceptance radius) in units of ``U / k_psi`` at least: the path loop's
+#: bandwidth ``U / Delta`` this factor below the heading loop's (as ``k_psi = w_r / 4``).
+LOOKAHEAD_SEPARATION = 4.0
 #: Missions that wait for a goal or a setpoint (the fins off meanwhile).
 IDLE = ("none", "goal")
 
@@ -186,14 +189,19 @@ class GuidanceCore(StepCore):
     def _distances(self, spec: MissionSpec) -> tuple[float, float]:
         """Default acceptance radius and lookahead of a mission [m].
 
-        Both the turning radius at its speed (the mission's, else the cruise speed), unless the
-        parameters set them: a leg's turn towards the next starts one turning radius before its
-        point, so that the vehicle does not overshoot the corner by a turning radius.
+        Both the larger of the turning radius at its speed (the mission's, else the cruise
+        speed) and ``4 U / k_psi``, unless the parameters set them: a leg's turn towards the next
+        starts that far before its point, so that the vehicle does not overshoot the corner by a
+        turning radius; and the line of sight's path loop (bandwidth ~ ``U / Delta``) stays a
+        factor four below the heading loop ``k_psi``, as the heading loop is below the yaw-rate
+        loop. (With the pitch proportional to the flap the fish fins turn tightly at their low
+        cruise speed, 5 cm for Gomphosus: a lookahead of one turning radius there put the path
+        loop at the heading loop's bandwidth and the vehicle weaved +-50 deg along the legs.)
         """
         p = self.params
         speed = spec.speed if math.isfinite(spec.speed) else self.cruise_speed
-        r_turn = self.turn_radius(speed)
-        return (p["waypoint.acceptance_radius"] or r_turn, p["los.lookahead"] or r_turn)
+        dist = max(self.turn_radius(speed), LOOKAHEAD_SEPARATION * speed / self.gains.heading_gain)
+        return (p["waypoint.acceptance_radius"] or dist, p["los.lookahead"] or dist)
 
     def turn_radius(self, speed: float) -> float:
         """Radius of the guidance's tightest turn at ``speed``: ``speed / r_lim(speed)`` [m].

@@ -141,14 +141,18 @@ def test_closed_loop_runs_are_deterministic() -> None:
 
 
 def test_goal_pose_replaces_the_mission_and_a_repeat_is_not_a_new_goal() -> None:
-    goal = GoalPoseValue(2.0, 1.0, yaw=2.0, stamp_ns=7)
+    """A goal 1.1 m away at t = 30 s: at the cruise speed (5.1 mm/s) and slowing as d / tau_u
+    near the point, some 300 s. In still water the vehicle gets there and coasts on (u tau_u
+    from its arrival speed) before it comes back."""
+    goal = GoalPoseValue(1.0, 0.5, yaw=2.0, stamp_ns=7)
     core, tr = run("heading:0", 400.0, events=((30.0, "goal_pose", goal),))
     assert core.mode == "hold"
     assert core.spec.source == "goal_pose"
-    d = np.hypot(tr.x - 2.0, tr.y - 1.0)
+    assert 30.0 + math.hypot(1.0, 0.5) / core.cruise_speed < 400.0
+    d = np.hypot(tr.x - 1.0, tr.y - 0.5)
     radius = core.acceptance_radius
-    # it goes there (a fish-fin vehicle cannot stop in still water: it circles the point)
-    assert np.min(d) < radius
+    # it goes there
+    assert np.min(d) < 0.5 * radius
     # the harness hands the same goal at every tick after 30 s: the approach started once
     assert core._t_start == pytest.approx(30.1)
 
@@ -188,9 +192,10 @@ def test_diagnostics_carry_the_state_and_errors() -> None:
         assert key in v, key
     assert v["mode"] == "waypoints" and v["waypoints_total"] == 3 and v["waypoint_index"] == 0
     assert v["heading_rad"] == pytest.approx(tr.yaw[-2], abs=1e-3)
-    assert v["distance_to_target_m"] == pytest.approx(math.hypot(3.0 - tr.x[-2], tr.y[-2]),
+    assert v["distance_to_target_m"] == pytest.approx(math.hypot(1.5 - tr.x[-2], tr.y[-2]),
                                                       abs=1e-3)
-    assert v["waypoints"] == "3,0,0.8;3,3,0.8;0,0,0.8"       # for the run's summary
+    r = f"{core.acceptance_radius:.9g}"                       # the default radius
+    assert v["waypoints"] == f"1.5,0,{r};1.5,1.5,{r};0,0,{r}"    # for the run's summary
     assert d.message.startswith("waypoint 1/3")
     # a speed the fins cannot give is a warning
     core = make_core("heading:0,0.05")

@@ -4,8 +4,9 @@ In lockstep through ``fin_sim --in-process`` (the same cores, tick protocol and 
 DDS graph: ``test_inprocess.py`` checks the digests equal with a guidance mission and a current),
 and one run over DDS in real time with a user's ``ipmc_fin_msgs/HeadingSpeed`` setpoint.
 
-The default 0.2 kg body with the Gomphosus fin: its speeds are centimetres per second and its
-time constants tens of seconds (the surge time constant is 23 s at 1.5 cm/s), so the runs are
+The default 0.2 kg body with the Gomphosus fin: its speeds are millimetres per second (top
+speed 8.4 mm/s at 6 V with the pitch proportional to the flap, cruise 5.1 mm/s) and its time
+constants tens of seconds (the surge time constant is 39 s at the cruise speed), so the runs are
 minutes of simulated time — a few tens of seconds each in-process. A lighter body would not be
 faster here: the steady turn rates and radii do not depend on the mass, and the bare body's
 directional divergence grows as one over the square root of the mass (docs/guidance.md), so the
@@ -65,16 +66,16 @@ def core():
 
 def test_a_heading_step_settles_within_the_band_without_sustained_oscillation(core, tmp_path):
     """30 deg at t = 60 s (``config/missions/heading_step``): within +-0.5 deg by the time the
-    model predicts — the slew at the yaw-rate limit at the speed it turns at, plus five heading
-    time constants 1 / k_psi — no overshoot beyond the band, and after that the heading stays in
-    the band and the yaw rate of the last 10 s is below 5 % of the rate limit."""
+    model predicts — the slew at the yaw-rate limit at the cruise speed (at 5.1 mm/s the demand
+    k_psi x 30 deg stays below it: the step is in the heading loop's linear range), plus five
+    heading time constants 1 / k_psi — no overshoot beyond the band, and after that the heading
+    stays in the band and the yaw rate of the last 10 s is below 5 % of the rate limit."""
     s = in_process("--mission", "heading_step", "--duration", "260",
                    record=tmp_path / "step.mcap")
     tr = track(tmp_path / "step.mcap")
     e = np.degrees(np.angle(np.exp(1j * (math.radians(30.0) - tr["yaw"]))))
     g, m = core.gains, core.model
-    mid = (tr["t"] > 70.0) & (tr["t"] < 110.0)
-    r_lim = g.rate_limit_fraction * m.max_yaw_rate(float(np.mean(tr["u"][mid])))
+    r_lim = g.rate_limit_fraction * m.max_yaw_rate(core.cruise_speed)
     t_pred = 60.0 + math.radians(30.0 - BAND_DEG) / r_lim + 5.0 / g.heading_gain
     after = tr["t"] >= 60.0
     out = np.nonzero(np.abs(e[after]) > BAND_DEG)[0]
@@ -90,13 +91,15 @@ def test_a_heading_step_settles_within_the_band_without_sustained_oscillation(co
 
 
 def test_a_speed_setpoint_is_held_within_the_band(core, tmp_path):
-    """12 mm/s. The mean over the last 100 s within one fin's blade-element step response and
+    """0.75 x the model's top speed (6.3 mm/s: between the cruise and the top speed, reached
+    within the first 100 s, three speed-loop time constants 3 / w_u = 39 s after the drives
+    identify). The mean over the last 100 s within one fin's blade-element step response and
     every sample within both fins' plus the thrust ripple's swing: the plant's thrust is the
     blade model's, which steps by up to dT (one element's flow starting to reverse) as the
     amplitude moves; a thrust step moves the speed loop's error by at most dT / (M_u w_u e)
     (a double pole at w_u); the tick-mean thrust ripple (R |sin(pi n) / (pi n)| at the alias
     f_a = |2 f - 20 Hz|) swings it by 2 R |sinc| / (M_u 2 pi f_a)."""
-    u_d = 0.012
+    u_d = 0.75 * core.max_speed
     in_process("--mission", f"heading:0,{u_d}", "--duration", "200",
                record=tmp_path / "speed.mcap")
     tr = track(tmp_path / "speed.mcap")
@@ -122,19 +125,21 @@ def test_a_speed_setpoint_is_held_within_the_band(core, tmp_path):
     assert 2.0 * step + swing < 0.06                              # the band is a band
 
 
-def test_a_two_point_mission_reaches_every_point_within_its_radius():
-    """``config/missions/two_points`` (2 m east, then 45 deg to the left, at 1 cm/s, radius
-    0.3 m): fin_sim's summary gives each point's arrival time and miss distance."""
+def test_a_two_point_mission_reaches_every_point_within_its_radius(core):
+    """``config/missions/two_points`` (1 m east, then 45 deg to the left, at the cruise speed,
+    the default acceptance radius): fin_sim's summary gives each point's arrival time and miss
+    distance."""
     s = in_process("--mission", "two_points", "--duration", "480")
     wps = s["waypoints"]
-    assert [(w["x_m"], w["y_m"], w["radius_m"]) for w in wps] == [(2.0, 0.0, 0.3),
-                                                                   (3.5, 1.5, 0.3)]
+    u, r = core.cruise_speed, core.acceptance_radius      # the defaults, as the graph's guidance
+    assert [w["x_m"] for w in wps] == [1.0, 1.75] and [w["y_m"] for w in wps] == [0.0, 0.75]
+    assert [w["radius_m"] for w in wps] == [pytest.approx(r, rel=1e-6)] * 2
     assert all(w["reached"] for w in wps)
     assert all(w["miss_distance_m"] < w["radius_m"] for w in wps)
     assert wps[0]["arrival_time_s"] < wps[1]["arrival_time_s"] < 480.0
-    # the legs at about the mission's speed: 2 m and 2.1 m at 1 cm/s after 16 s of
-    # identification (the arrival is one radius before each point)
-    assert wps[0]["arrival_time_s"] == pytest.approx(16.0 + (2.0 - 0.3) / 0.01, rel=0.15)
+    # the first leg at about the cruise speed after 16 s of identification (the arrival is one
+    # radius before the point)
+    assert wps[0]["arrival_time_s"] == pytest.approx(16.0 + (1.0 - r) / u, rel=0.15)
     d = s["diagnostics"]["/guidance: guidance"]
     assert d["worst_level"] == 0 and d["values"]["waypoints_reached"] == "2"
 
