@@ -51,7 +51,9 @@ from ipmc_fin_ros.sim.values import FinCommandValue, OdomValue, WaterVelocityVal
 from ipmc_fin_ros.vehicle import FinWrench, Vehicle3DOF, VehicleParams
 
 Array = NDArray[np.float64]
-#: Flap rate below which the blade model's pitch is off [rad/s] (``physics.blade``).
+#: Flap rate below which the surrogate's fin is still [rad/s] (the blade model's threshold for
+#: a moving flap, ``physics.blade``). With the pitch proportional to the flap the thrust of a
+#: tiny flap is tiny anyway (the map holds its 1e-3 ``a_max`` value, ~2e-7 of the largest, below).
 PITCH_EPS = 1.0e-12
 
 
@@ -178,7 +180,8 @@ class FinDriveSurrogate:
             a0 = self.amplitude
             self.amplitude = a0 + (a_ss - a0) * lag
             a_mid = 0.5 * (a0 + self.amplitude)
-            # the blade model pitches the fin at any flap faster than 1e-12 rad/s (docs/blade.md)
+            # a fin still below 1e-12 rad/s (the proportional pitch dies with the flap: the
+            # map's value at its smallest amplitude is negligible, docs/blade.md §2)
             tt, mm, rr = col.values(a_mid if a_mid * w > PITCH_EPS else 0.0)
             if self.ripple:
                 p1 = self.phase
