@@ -529,8 +529,8 @@ class GuidanceModel:
         tabulated speeds would overstate the rate just above the jump (by 2x on the G. varius
         fin). Every interval whose midpoint or quarter points differ from the linear interpolation
         by more than :data:`RATE_TABLE_TOLERANCE` of the rate is halved, down to
-        :data:`RATE_TABLE_RESOLUTION`,
-        so the jump is located to that width and the table elsewhere is within the tolerance.
+        :data:`RATE_TABLE_RESOLUTION`, so the jump is located to that width and the table
+        elsewhere is within the tolerance (about 150 rates instead of 24: 0.6 s once).
         """
         if "u" not in self._rates:
             u_top = self.max_speed()
