@@ -196,7 +196,7 @@ class GuidanceCore(StepCore):
         factor four below the heading loop ``k_psi``, as the heading loop is below the yaw-rate
         loop. (With the pitch proportional to the flap the fish fins turn tightly at their low
         cruise speed, 5 cm for Gomphosus: a lookahead of one turning radius there put the path
-        loop at the heading loop's bandwidth and the vehicle weaved +-50 deg along the legs.)
+        loop at the heading loop's bandwidth and the vehicle weaved -50..+65 deg about the legs.)
         """
         p = self.params
         speed = spec.speed if math.isfinite(spec.speed) else self.cruise_speed

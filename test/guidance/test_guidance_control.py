@@ -99,9 +99,10 @@ def test_speed_setpoint_is_held_within_the_band(fraction: float) -> None:
 
 
 def test_a_lower_speed_is_reached_with_the_least_thrust_without_undershoot() -> None:
-    """Forward thrust at any amplitude: to slow down the fins go to the amplitude of least thrust
-    at the speed (at cruising speeds the largest) and the body decelerates as (m + a_u) u_dot =
-    2 T_min(u) - X(u), which the model integrates; the guidance then holds the new speed."""
+    """No reverse thrust: to slow down the fins go to the amplitude of least thrust at the speed
+    (at cruising speeds a partly flapping fin, which drags: 0.3-0.5 a_max) and the body
+    decelerates as (m + a_u) u_dot = 2 T_min(u) - X(u), which the model integrates; the guidance
+    then holds the new speed."""
     m = model_for(FISH)
     u1, u2 = _feasible(0.9), _feasible(0.2)
     core, tr = run("heading:0", 400.0, speed=u1,

@@ -25,8 +25,8 @@ def test_three_point_mission_reaches_every_point_then_stops() -> None:
     """``config/missions/triangle`` (1.5 m legs at the cruise speed, the default acceptance
     radius): 5.1 m at 5.1 mm/s is some 1000 s. The default radius is the larger of the turning
     radius and 4 U / k_psi (the path loop a factor four below the heading loop): at the fish
-    fin's 5.1 mm/s the latter, 19 cm (with the 5 cm turning radius the vehicle weaved +-50 deg
-    along the legs and passed the second point outside its radius)."""
+    fin's 5.1 mm/s the latter, 19 cm (with the 5 cm turning radius the vehicle weaved -50..+65 deg
+    about the legs and passed the second point outside its radius)."""
     core, tr = run("triangle", 1300.0)
     wps = core.waypoints()
     u = core.cruise_speed
