@@ -1,12 +1,13 @@
-# Two waypoints in odom (ENU, m) with a 45 deg turn between them, at 1 cm/s, then the fins off:
-# the shortest waypoint run that shows arrival, a turn and the stop (about 8 minutes of simulated
-# time with a fish fin on the default body; the guidance's tightest turn at 1 cm/s is 0.8 m).
+# Two waypoints in odom (ENU, m) with a 45 deg turn between them, then the fins off: the shortest
+# waypoint run that shows arrival, a turn and the stop. No speed and no radius: the guidance's
+# cruise speed (cruise_fraction x the design's model top speed, at most its stable speed;
+# 5.1 mm/s for a fish fin on the default body, top speed 8.4 mm/s) and its default acceptance
+# radius (the larger of the turning radius and 4 u / k_psi: 19 cm there), so about 7 minutes of
+# simulated time for the 1 m and 1.06 m legs.
 name: two_points
-description: "two waypoints, a 45 deg turn, at 1 cm/s, then stop"
+description: "two waypoints, a 45 deg turn, at the cruise speed, then stop"
 kind: waypoints
-acceptance_radius: 0.3       # m
-speed: 0.01                  # m/s
 end: stop
 waypoints:
-  - [2.0, 0.0]
-  - [3.5, 1.5]
+  - [1.0, 0.0]
+  - [1.75, 0.75]
