@@ -521,12 +521,12 @@ GUIDANCE = COMMON + (
               "cancel the Munk moment and the sway-yaw Coriolis force with the measured "
               "velocity through the water (off only for comparison)", read_only=True),
     ParamSpec("waypoint.acceptance_radius", 0.0,
-              "acceptance radius of points without one [m]; 0 = the guidance's turning radius "
-              "at the mission's speed", minimum=1e-3, maximum=100.0, allow_zero=True,
-              read_only=True),
+              "acceptance radius of points without one [m]; 0 = the larger of the turning "
+              "radius and 4 U / k_psi at the mission's speed", minimum=1e-3, maximum=100.0,
+              allow_zero=True, read_only=True),
     ParamSpec("los.lookahead", 0.0,
-              "line-of-sight lookahead distance [m]; 0 = the turning radius at the mission's "
-              "speed",
+              "line-of-sight lookahead distance [m]; 0 = the larger of the turning radius and "
+              "4 U / k_psi at the mission's speed",
               minimum=1e-3, maximum=100.0, allow_zero=True, read_only=True),
     ParamSpec("los.integral_gain", 0.5,
               "ILOS integral gain sigma / U [-] (0 = plain line of sight, no crab learning)",
