@@ -424,7 +424,13 @@ SIM_CLOCK = (
               "fully qualified names of the stepped nodes to wait for", read_only=True),
     ParamSpec("observers", [""],
               "nodes (e.g. fin_sim's monitor) that must announce READY before the first tick "
-              "but are not waited for at each tick", read_only=True),
+              "and acknowledge the ticks they receive, without being waited for at each tick",
+              read_only=True),
+    ParamSpec("observer_lag", 20,
+              "lockstep: ticks the clock may run ahead of the slowest observer (0: observers "
+              "are not waited for); bounds an observer's backlog below its readers' history "
+              "(1000 messages, 40 ticks of up to 25 FinState samples) so that it loses none",
+              minimum=0, maximum=40, read_only=True),
     ParamSpec("duration", 0.0, "stop ticking after this simulated time [s]; 0 = run forever",
               minimum=0.0, maximum=1e7, read_only=True),
     ParamSpec("events", [""],

@@ -21,11 +21,15 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
+from std_msgs.msg import Header
 
 from ipmc_fin_ros.nodes.convert import stamp_to_ns
 from ipmc_fin_ros.nodes.qos import DATA_QOS, graph_qos
 from ipmc_fin_ros.sim.observer import RunObserver
 
+#: The monitor acknowledges every ACK_EVERY-th tick it receives (sim_clock's observer_lag, 20
+#: by default, must be larger).
+ACK_EVERY = 5
 
 class Monitor(Node):
     """Watches the graph for ``fin_sim`` (see the module docstring).
@@ -55,6 +59,8 @@ class Monitor(Node):
         self.digests: dict[str, Any] = {}
         self._raw: dict[str, tuple[Any, str, list[bytes]]] = {}
         self._ready_pub: Any = None
+        self.lockstep = lockstep
+        self._clocks = 0
         self.create_subscription(ClockMsg, "/clock", self._on_clock, data_qos)
         for ns in self.namespaces:
             for s in self.sides:
@@ -134,6 +140,15 @@ class Monitor(Node):
             self.first_tick_wall = now
         self.last_tick_wall = now
         self.observer.feed("/clock", "Clock", stamp_to_ns(msg.clock), msg)
+        # lockstep: tell sim_clock how far this observer has got (every ACK_EVERY ticks), so
+        # that the clock never runs more than its observer_lag ahead: a monitor starved of CPU
+        # would otherwise fall behind its readers' history and lose samples (seen under load:
+        # 40 % of the FinStates, a wrong digest and summary)
+        self._clocks += 1
+        if self.lockstep and self._ready_pub is not None and self._clocks % ACK_EVERY == 0:
+            self._ready_pub.publish(StepDone(header=Header(stamp=msg.clock),
+                                             node=self.get_fully_qualified_name(),
+                                             kind=StepDone.DONE))
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
         self.observer.feed("/diagnostics", "Diagnostics", stamp_to_ns(msg.header.stamp), msg)

@@ -67,7 +67,8 @@ class SimClock(Node):
         self.step_period = self.p["step_period"]
         self.conductor = ClockConductor(self.step_ns, self.rtf, self.participants, self.observers,
                                         self.duration_ns, events=events,
-                                        stall_timeout=self.p["stall_timeout"])
+                                        stall_timeout=self.p["stall_timeout"],
+                                        observer_lag=int(self.p["observer_lag"]))
         self.finished = False
         self.exit_code = 0
         self.clash = ""
@@ -199,7 +200,7 @@ class SimClock(Node):
             return
         if c.lockstep:
             if now - c.last_progress > self.p["ack_timeout"] and c.holding is None:
-                self.stalled = c.missing()
+                self.stalled = c.missing() or c.lagging()
                 self.get_logger().error(f"tick {c.tick} not acknowledged by {self.stalled}",
                                         throttle_duration_sec=self.p["ack_timeout"])
             return

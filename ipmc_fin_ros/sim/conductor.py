@@ -97,7 +97,13 @@ class ClockConductor:
     participants : iterable of str
         Nodes that report every tick (waited for at each tick in lockstep).
     observers : iterable of str
-        Nodes that must be READY before the first tick but are not waited for afterwards.
+        Nodes that must be READY before the first tick and then acknowledge ticks as they
+        receive them (DONE) without being waited for at each tick: in lockstep the clock runs at
+        most ``observer_lag`` ticks ahead of the slowest observer, so that an observer starved of
+        CPU (fin_sim's monitor: the summary and the trajectory digest) never falls further
+        behind than its readers' history holds and loses no sample.
+    observer_lag : int
+        Lockstep: ticks an observer may lag behind the clock (0: observers are not waited for).
     duration_ns : int
         Last simulated time to publish [ns]; 0 = no end.
     events : sequence of ParamEvent
@@ -125,6 +131,9 @@ class ClockConductor:
     events: Sequence[ParamEvent] = ()
     stall_timeout: float = 5.0
     holding: int | None = None
+    observer_lag: int = 0
+    observed: dict[str, int] = field(default_factory=dict)
+    waiting_observers: bool = False
 
     def __post_init__(self) -> None:
         self.participants = frozenset(self.participants)
@@ -178,10 +187,22 @@ class ClockConductor:
         return []
 
     def on_done(self, node: str, stamp_ns: int, now: float) -> list[int]:
-        """A participant finished the tick stamped ``stamp_ns``; return ticks to publish now."""
-        if node not in self.participants or self.tick < 0:
+        """A participant finished (an observer received) the tick stamped ``stamp_ns``.
+
+        Returns the ticks to publish now.
+        """
+        if self.tick < 0:
             return []
         k = int(round(stamp_ns / self.step_ns))
+        if node in self.observers and node not in self.participants:
+            self.observed[node] = max(self.observed.get(node, -1), k)
+            if self.waiting_observers and self._observers_allow(self.tick + 1):
+                self.waiting_observers = False
+                self.last_progress = now
+                return self._next(now)
+            return []
+        if node not in self.participants:
+            return []
         got = self.done.setdefault(k, set())
         got.add(node)
         if not got >= set(self.participants):
@@ -192,8 +213,25 @@ class ClockConductor:
             self.lateness.append(now - due)
         self.last_progress = now
         if self.lockstep and k == self.tick and not self.finished:
+            if not self._observers_allow(k + 1):
+                self.waiting_observers = True    # the next observer DONE releases the tick
+                return []
             return self._next(now)
         return []
+
+    def _observers_allow(self, k: int) -> bool:
+        """Lockstep: whether every observer is close enough behind for tick ``k``."""
+        if not (self.lockstep and self.observer_lag > 0):
+            return True
+        need = k - self.observer_lag
+        return all(self.observed.get(o, -1) >= need for o in self.observers)
+
+    def lagging(self) -> list[str]:
+        """Observers the clock is waiting for (lockstep, ``observer_lag``)."""
+        if not self.waiting_observers:
+            return []
+        need = self.tick + 1 - self.observer_lag
+        return sorted(o for o in self.observers if self.observed.get(o, -1) < need)
 
     def due_ticks(self, now: float) -> list[int]:
         """Real time: the ticks wall time has reached (counting overruns); lockstep: none."""
@@ -215,6 +253,8 @@ class ClockConductor:
     def missing(self, k: int | None = None) -> list[str]:
         """Participants that have not finished tick ``k`` (default: the last published)."""
         k = self.tick if k is None else k
+        if self.waiting_observers and k == self.tick:
+            return []                  # every participant finished it; the observers hold it
         return sorted(set(self.participants) - self.done.get(k, set()))
 
     def not_ready(self) -> list[str]:
@@ -239,7 +279,8 @@ class ClockConductor:
             return ""
         if now - self.last_progress <= self.stall_timeout:
             return ""
-        return (f"tick {self.tick} not acknowledged by {', '.join(self.missing())} for "
+        return (f"tick {self.tick} not acknowledged by "
+                f"{', '.join(self.missing() or self.lagging())} for "
                 f"{now - self.last_progress:.1f} s")
 
     def _next(self, now: float) -> list[int]:

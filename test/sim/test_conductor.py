@@ -65,3 +65,37 @@ def test_lockstep_has_no_wall_clock_ticks():
     assert c.due_ticks(1e6) == []
     with pytest.raises(ValueError):
         ClockConductor(step_ns=0, real_time_factor=0.0, participants=[])
+
+
+def test_lockstep_runs_at_most_observer_lag_ticks_ahead_of_an_observer():
+    """A starved observer (fin_sim's monitor) holds the clock instead of losing samples."""
+    c = ClockConductor(step_ns=10 * MS, real_time_factor=0.0, participants=["a"],
+                       observers=["mon"], observer_lag=3)
+    for n in ("a", "mon"):
+        c.on_ready(n, 0.0)
+    published = [0]
+    for k in range(2):          # ticks 1, 2: at most 3 ahead of the observer (nothing yet: -1)
+        published += c.on_done("a", k * 10 * MS, 0.0)
+    assert published == [0, 1, 2]
+    assert c.on_done("a", 2 * 10 * MS, 0.0) == []   # tick 3 would be 4 ahead: held
+    assert c.waiting_observers and c.lagging() == ["mon"] and c.missing() == []
+    assert c.on_done("mon", 0, 0.0) == [3]          # the observer got tick 0: released
+    assert c.on_done("a", 3 * 10 * MS, 0.0) == []   # tick 4 needs the observer at tick 1
+    assert c.on_done("mon", 3 * 10 * MS, 0.0) == [4]
+    # without a lag the observer is never waited for
+    free = ClockConductor(step_ns=10 * MS, real_time_factor=0.0, participants=["a"],
+                          observers=["mon"])
+    for n in ("a", "mon"):
+        free.on_ready(n, 0.0)
+    assert [t for k in range(10) for t in free.on_done("a", k * 10 * MS, 0.0)] == list(
+        range(1, 11))
+
+
+def test_a_stall_names_the_observer_the_clock_waits_for():
+    c = ClockConductor(step_ns=10 * MS, real_time_factor=0.0, participants=["a"],
+                       observers=["mon"], observer_lag=1, stall_timeout=1.0)
+    for n in ("a", "mon"):
+        c.on_ready(n, 0.0)
+    c.on_done("a", 0, 0.0)
+    assert c.on_done("a", 10 * MS, 0.0) == []
+    assert "mon" in c.stalled(5.0)
