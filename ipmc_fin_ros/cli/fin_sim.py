@@ -350,8 +350,9 @@ def run_in_process(args: argparse.Namespace, plan: Plan,
 
     t_k = time.monotonic()
     kernels = warm_up_kernels()
-    if time.monotonic() - t_k > 1.0 and not args.quiet:
-        print(f"fin_sim: fin kernel ready ({kernels}) in {time.monotonic() - t_k:.1f} s "
+    t_k = time.monotonic() - t_k
+    if t_k > 1.0 and not args.quiet:
+        print(f"fin_sim: fin kernel ready ({kernels}) in {t_k:.1f} s "
               "(compiled once; cached for the next runs)", file=sys.stderr)
     graph = InProcessGraph(plan.procs, sinks)
     progress = Progress(args.duration, args.quiet)

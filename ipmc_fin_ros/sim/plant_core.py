@@ -209,11 +209,11 @@ class PlantCore(StepCore):
             radius = float(np.asarray(block.thrust_radius).sum()) / n_all
             moment = float(np.asarray(block.thrust_moment).sum()) / n_all   # sum r dT
             current = getattr(block, "current", None)
-            cols9 = np.array((block.voltage, block.tip_deflection, block.tip_velocity,
-                              block.flapping_angle, block.thrust, block.lift, block.power,
-                              np.full(n_all, math.nan) if current is None else current))
+            columns = np.array((block.voltage, block.tip_deflection, block.tip_velocity,
+                                block.flapping_angle, block.thrust, block.lift, block.power,
+                                np.full(n_all, math.nan) if current is None else current))
             volt_c, defl_c, vel_c, phi_c, thr_c, lift_c, pow_c, cur_c = (
-                cols9[:, sub - 1::sub].tolist())
+                columns[:, sub - 1::sub].tolist())      # the last step of each sample period
             mthr_c = (thrust.reshape(n_samp, sub).sum(axis=1) / sub).tolist()
             dt_ns = int(round(dt * 1e9))
             prev_ns = now_ns - dt_ns
