@@ -12,9 +12,11 @@ every node named in ``participants`` (and ``observers``) has announced READY on
 
 ``events`` (``T:NODE:PARAM=VALUE``) are parameter changes it makes between the ticks before and at
 T; in lockstep it holds the tick until the node has answered, so the change lands at the same
-step in every run. It publishes ``/sim/heartbeat`` (``ipmc_fin_msgs/SimHeartbeat``) on the wall
-clock whatever the simulated clock does, so that the drives tell a paused lockstep clock from a
-lost one (and a stalled graph, a tick unacknowledged for ``stall_timeout``). A DONE report's
+step in every run (it resends an unanswered request each second, and gives the event up as refused
+after 10 s, so a lost answer cannot hold the clock for ever). It publishes ``/sim/heartbeat``
+(``ipmc_fin_msgs/SimHeartbeat``) on the wall clock whatever the simulated clock does, so that the
+drives tell a paused lockstep clock from a lost one (and a stalled graph, a tick unacknowledged for
+``stall_timeout``). A DONE report's
 ``node`` may list several nodes, comma separated (a ``fin_vehicle`` process reports all of its
 nodes' steps of a tick in one message); each counts. It refuses to run
 beside another ``/clock`` publisher (a second graph on the domain). It exits after ``duration``.
@@ -22,8 +24,10 @@ beside another ``/clock`` publisher (a second graph on the domain). It exits aft
 
 from __future__ import annotations
 
+import itertools
 import sys
 import time
+from dataclasses import dataclass, field
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -46,6 +50,31 @@ from ipmc_fin_ros.sim.conductor import ClockConductor, ParamEvent
 #: Exit code when another graph's clock is found on the domain.
 EXIT_CLASH = 3
 
+
+
+EVENT_RESEND = 1.0            # resend an unanswered event's set_parameters after [s] (wall)
+EVENT_ANSWER_TIMEOUT = 10.0   # give an event up, refused, when unanswered this long [s] (wall)
+
+
+@dataclass
+class _EventCall:
+    """One event's SetParameters call in flight: every send of it, until the first answer."""
+
+    key: int
+    client: Any
+    req: Any
+    ev: ParamEvent
+    rec: dict[str, Any]
+    hold: bool
+    first: float
+    sent: float = 0.0
+    futures: list[Any] = field(default_factory=list)
+
+    def forget(self) -> None:
+        """Stop waiting for the sends not answered."""
+        for fut in self.futures:
+            if not fut.done():
+                self.client.remove_pending_request(fut)
 
 class SimClock(Node):
     """The simulated clock and lockstep conductor (see the module docstring)."""
@@ -76,7 +105,8 @@ class SimClock(Node):
         self.event_results: list[dict[str, Any]] = []
         self._param_clients = {node: self.create_client(SetParameters, f"{node}/set_parameters")
                                for node in {e.node for e in events}}
-        self._pending_calls = 0
+        self._calls: dict[int, _EventCall] = {}
+        self._call_keys = itertools.count()
         self.wait_started = time.monotonic()
         self._steady = Clock(clock_type=STEADY)
         # real time: wake at least four times per tick and every 5 ms, so a tick leaves at most
@@ -109,7 +139,7 @@ class SimClock(Node):
             for node in msg.node.split(","):
                 ticks += self.conductor.on_done(node, stamp, now)
         self._publish(ticks)
-        if self.conductor.holding is not None and self._pending_calls == 0:
+        if self.conductor.holding is not None and not self._calls:
             k = self.conductor.holding
             self._apply_events(self.conductor.take_events(k), k, hold=True)
 
@@ -139,23 +169,56 @@ class SimClock(Node):
                 continue
             req = SetParameters.Request(parameters=[ParameterMsg(
                 name=ev.param, value=parameter_value(ev.value))])
-            self._pending_calls += 1
-            fut = client.call_async(req)
-
-            def done(f: Any, rec: dict[str, Any] = rec, ev: ParamEvent = ev) -> None:
-                self._pending_calls -= 1
-                res = f.result()
-                if res is not None and res.results:
-                    rec["successful"] = bool(res.results[0].successful)
-                    rec["reason"] = res.results[0].reason
-                log = self.get_logger().info if rec["successful"] else self.get_logger().error
-                log(f"event {ev.text()}: {'applied' if rec['successful'] else 'refused'}"
-                    f"{': ' + rec['reason'] if rec['reason'] else ''}")
-                if hold and self._pending_calls == 0:
-                    self._publish(self.conductor.events_done(time.monotonic()))
-            fut.add_done_callback(done)
-        if hold and self._pending_calls == 0:
+            call = _EventCall(next(self._call_keys), client, req, ev, rec, hold,
+                              time.monotonic())
+            self._calls[call.key] = call
+            self._send(call)
+        if hold and not self._calls:
             self._publish(self.conductor.events_done(time.monotonic()))
+
+    def _send(self, call: _EventCall) -> None:
+        """(Re)send an event's request; the first answer to any of its sends settles it."""
+        call.sent = time.monotonic()
+        fut = call.client.call_async(call.req)
+        call.futures.append(fut)
+        fut.add_done_callback(lambda f, key=call.key: self._answered(key, f))
+
+    def _answered(self, key: int, fut: Any) -> None:
+        call = self._calls.pop(key, None)
+        if call is None:
+            return                      # settled already (an earlier send, or given up)
+        call.forget()
+        res, rec, ev = fut.result(), call.rec, call.ev
+        if res is not None and res.results:
+            rec["successful"] = bool(res.results[0].successful)
+            rec["reason"] = res.results[0].reason
+        log = self.get_logger().info if rec["successful"] else self.get_logger().error
+        log(f"event {ev.text()}: {'applied' if rec['successful'] else 'refused'}"
+            f"{': ' + rec['reason'] if rec['reason'] else ''}")
+        self._settled(call)
+
+    def _settled(self, call: _EventCall) -> None:
+        if call.hold and not self._calls:
+            self._publish(self.conductor.events_done(time.monotonic()))
+
+    def _check_calls(self, now: float) -> None:
+        """Resend unanswered event requests; give one up after ``EVENT_ANSWER_TIMEOUT``.
+
+        A server drops its answer when it has not yet matched this client's response reader
+        (ros2/rmw_fastrtps#390), and a dropped answer would hold a lockstep tick for ever.
+        Setting a parameter to the same value twice is harmless, so the request is resent.
+        """
+        for key, call in list(self._calls.items()):
+            if now - call.first >= EVENT_ANSWER_TIMEOUT:
+                del self._calls[key]
+                call.forget()
+                call.rec.update(successful=False, reason=f"no answer from {call.ev.node}"
+                                f"/set_parameters in {EVENT_ANSWER_TIMEOUT:g} s")
+                self.get_logger().error(f"event {call.ev.text()}: {call.rec['reason']}")
+                self._settled(call)
+            elif now - call.sent >= EVENT_RESEND:
+                self.get_logger().warning(f"event {call.ev.text()}: no answer yet, resending")
+                self._send(call)
 
     def finish(self, how: str = "done") -> None:
         """Log the run's figures (``how``: why it ended) and publish the final diagnostics."""
@@ -190,6 +253,8 @@ class SimClock(Node):
             return
         now = time.monotonic()
         c = self.conductor
+        if self._calls:
+            self._check_calls(now)
         if c.tick < 0:
             if self._other_clock():
                 return

@@ -27,6 +27,7 @@ from ipmc_fin_msgs.msg import DriveWaveform, FinCommand, FinState  # noqa: E402
 from lifecycle_msgs.msg import Transition  # noqa: E402
 from lifecycle_msgs.srv import ChangeState  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from ros_helpers import call_answered  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from std_msgs.msg import Bool  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
@@ -45,6 +46,7 @@ LIMIT = 3.0
 STEP = 0.01             # sim tick [s]
 MIN_VPP = 0.002         # keysight_33500.yaml limits.min_amplitude
 IDN = "Keysight Technologies,33522B,MY00000001,4.00"
+PROBE = "no such transition"  # a transition label the node refuses without effect
 
 
 def ipmc_peak(emu: ScpiEmulator) -> float:
@@ -118,8 +120,15 @@ class Harness:
                     and self.state_pub.get_subscription_count() > 0
                     and self.estop_pub.get_subscription_count() > 0
                     and self.node.count_publishers("/fin/left/drive") > 0):
-                return
-        raise AssertionError("fin_drive did not appear on the graph")
+                break
+        else:
+            raise AssertionError("fin_drive did not appear on the graph")
+        # The lifecycle client's requests are not resent: have the node answer it once (an
+        # unknown transition label, refused without effect) so its response path is matched.
+        probe = ChangeState.Request()
+        probe.transition.label = PROBE
+        left = max(end - time.monotonic(), 5.0)
+        assert not self.call(self.lifecycle_cli, probe, timeout=left).success
 
     def command(self, enable: bool, amplitude: float, frequency: float) -> None:
         msg = FinCommand(enable=enable, amplitude=amplitude, frequency=frequency)
@@ -154,14 +163,15 @@ class Harness:
                 return True
         return until is None
 
-    def call(self, client, request, timeout: float = 20.0):  # type: ignore[no-untyped-def]
-        assert client.wait_for_service(timeout_sec=timeout)
-        fut = client.call_async(request)
-        end = time.monotonic() + timeout
-        while not fut.done() and time.monotonic() < end:
-            self.tick()  # keep the node stepping while it serves
-        assert fut.done(), "service call timed out"
-        return fut.result()
+    def call(self, client, request, timeout: float = 20.0,  # type: ignore[no-untyped-def]
+             resend_after: float | None = 2.0):
+        """The first answer to ``request``, ticking the graph meanwhile (the node keeps
+        stepping while it serves). The request is resent while unanswered (see
+        :func:`ros_helpers.call_answered`); lifecycle transitions are not repeatable and are
+        sent once, on a client :meth:`wait_graph` has had answered."""
+        if isinstance(request, ChangeState.Request) and request.transition.label != PROBE:
+            resend_after = None
+        return call_answered(client, request, self.tick, timeout, resend_after)
 
     def diag_until(self, pred: Callable[[tuple[int, str, dict[str, str]]], bool],
                    command: tuple[bool, float, float] | None = None,

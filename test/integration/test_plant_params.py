@@ -11,6 +11,7 @@ import rclpy
 import rclpy.executors
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.srv import GetParameters, SetParameters
+from ros_helpers import call_answered
 
 from ipmc_fin_ros.nodes.parameters import parameter_value
 
@@ -33,11 +34,8 @@ def plant():
     assert set_cli.wait_for_service(timeout_sec=30.0), "fin_plant did not come up"
     assert get_cli.wait_for_service(timeout_sec=10.0)
 
-    def call(cli, req):
-        fut = cli.call_async(req)
-        executor.spin_until_future_complete(fut, timeout_sec=10.0)
-        assert fut.done(), "no answer"
-        return fut.result()
+    def call(cli, req):  # parameter get/set may be repeated: resent until answered
+        return call_answered(cli, req, lambda: executor.spin_once(timeout_sec=0.01), 10.0)
 
     def set_(name, value):
         msg = ParameterMsg(name=name, value=parameter_value(value))

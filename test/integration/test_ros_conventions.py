@@ -16,7 +16,7 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
-import threading
+import time
 from collections import Counter
 from pathlib import Path
 from typing import Any
@@ -32,7 +32,7 @@ from ipmc_fin_ros.sim.graph import MODULES, VehicleSpec, build_graph, launch_ent
 rclpy = pytest.importorskip("rclpy")
 from rcl_interfaces.srv import GetParameters, ListParameters  # noqa: E402
 from rclpy.parameter import parameter_value_to_python  # noqa: E402
-from ros_helpers import SpinningNode  # noqa: E402
+from ros_helpers import SpinningNode, call_answered  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 SHARE_CONFIG = REPO / "config" / "fin_sim.yaml"        # what setup.py installs to share/config
@@ -82,13 +82,8 @@ class ParamReader(SpinningNode):
     def _call(self, srv_type: Any, name: str, request: Any, timeout: float) -> Any:
         client = self.node.create_client(srv_type, name)
         try:
-            if not client.wait_for_service(timeout_sec=timeout):
-                raise AssertionError(f"service {name} not available after {timeout:g} s")
-            done = threading.Event()
-            fut = client.call_async(request)
-            fut.add_done_callback(lambda _f: done.set())
-            assert done.wait(timeout), f"{name}: no answer after {timeout:g} s"
-            return fut.result()
+            # a fresh client: its first answer can be lost while the server discovers it
+            return call_answered(client, request, lambda: time.sleep(0.01), timeout)
         finally:
             self.node.destroy_client(client)
 
