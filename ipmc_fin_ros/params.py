@@ -16,6 +16,7 @@ from typing import Any
 
 import yaml
 
+from ipmc_fin_ros import yamlio
 from ipmc_fin_ros.errors import ConfigError
 
 Scalar = bool | int | float | str
@@ -181,7 +182,7 @@ def load_ros_params_file(path: str | Path) -> dict[str, dict[str, Any]]:
     if not p.is_file():
         raise ConfigError("params", f"no such parameter file: {p}")
     try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8")) or {}
+        data = yamlio.safe_load(p.read_text(encoding="utf-8")) or {}
     except yaml.YAMLError as exc:
         raise ConfigError("params", f"{p} is not valid YAML: {exc}") from None
     if not isinstance(data, dict):

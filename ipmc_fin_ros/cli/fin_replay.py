@@ -40,6 +40,7 @@ from typing import Any
 
 import yaml
 
+from ipmc_fin_ros import yamlio
 from ipmc_fin_ros.errors import ConfigError
 from ipmc_fin_ros.recording.reader import ChannelInfo, McapBag
 
@@ -51,7 +52,7 @@ def _qos_from_channel(ch: ChannelInfo) -> Any:
     latched = ch.topic == "/tf_static"
     text = ch.metadata.get("offered_qos_profiles", "")
     try:
-        profiles = yaml.safe_load(text) if text else None
+        profiles = yamlio.safe_load(text) if text else None
     except yaml.YAMLError:
         profiles = None
     if isinstance(profiles, list) and profiles and isinstance(profiles[0], dict):

@@ -58,6 +58,8 @@ from typing import Any
 from ipmc_fin_ros.errors import ConfigError
 
 SIDES = ("left", "right")
+#: lockstep: how long [s] the end waits for the nodes' diagnostics still in flight
+DRAIN_TIMEOUT = 5.0
 
 #: Exit codes.
 EXIT_OK, EXIT_FAILED, EXIT_CONFIG, EXIT_CLASH = 0, 1, 2, 3
@@ -334,6 +336,7 @@ def run_in_process(args: argparse.Namespace, plan: Plan,
                    stop: dict[str, Any] | None = None) -> dict[str, Any]:
     """Step the plan's cores in this process; return the summary."""
     from ipmc_fin_ros.sim.inprocess import InProcessGraph
+    from ipmc_fin_ros.sim.lockstep import diagnostics_due
     from ipmc_fin_ros.sim.observer import RunObserver
 
     observer = RunObserver(plan.namespaces, SIDES)
@@ -358,13 +361,13 @@ def run_in_process(args: argparse.Namespace, plan: Plan,
     progress = Progress(args.duration, args.quiet)
     wall0 = time.monotonic()
     last = [0.0]
-    next_diag = [0]
+    last_diag: list[int | None] = [None]
 
     def on_tick(sim_t: float) -> None:
         now_ns = graph.tick * graph.step_ns
-        if now_ns >= next_diag[0]:
+        if diagnostics_due(now_ns, last_diag[0]):   # as a stepped node does
             _emit_diagnostics(graph, now_ns, sinks)
-            next_diag[0] = now_ns + 1_000_000_000
+            last_diag[0] = now_ns
         now = time.monotonic()
         if now - last[0] > 0.1:
             last[0] = now
@@ -540,6 +543,8 @@ def _supervisor_class() -> Any:
             self.expected = [p.fqn for p in plan.procs] + (["/fin_recorder"] if args.record
                                                            else [])
             self._last_ready = self._last_progress = 0.0
+            self._drain_until = 0.0
+            self.diagnostics_incomplete: list[str] = []
             self.create_timer(0.02, self._tick)
 
         # -- stages -----------------------------------------------------------------------
@@ -547,6 +552,9 @@ def _supervisor_class() -> Any:
             if self.done:
                 return
             now = time.monotonic()
+            if self.stage == "drain":
+                self._drain(now)
+                return
             if self.stage == "start":
                 self._start()
                 self.stage = "discover"
@@ -588,7 +596,46 @@ def _supervisor_class() -> Any:
                     self.clash = f"{why}; logs kept in {self.log_dir}"
                 elif clock.returncode != 0:
                     self.failure = f"sim_clock exited with code {clock.returncode}"
+                elif self.args.rtf == 0.0:
+                    # the clock's end: the nodes' last diagnostics may still be in flight
+                    self.stage, self._drain_until = "drain", now + DRAIN_TIMEOUT
+                    return
                 self.done = True
+
+        def _drain(self, now: float) -> None:
+            """Wait for every node's diagnostics of the run's end (lockstep), then end.
+
+            In lockstep the stamps of the nodes' periodic diagnostics follow from the ticks
+            (:func:`~ipmc_fin_ros.sim.lockstep.last_diagnostics_stamp`); the summary reports
+            each node's state at the end only once those have arrived. What has not come within
+            ``DRAIN_TIMEOUT`` is named in the summary (``diagnostics_incomplete``) and on stderr.
+            """
+            missing = self.missing_final_diagnostics()
+            if not missing or now > self._drain_until:
+                self.diagnostics_incomplete = missing
+                if missing:
+                    sys.stderr.write("fin_sim: warning: the diagnostics of the run's end did "
+                                     f"not arrive from {', '.join(missing)}; the summary "
+                                     "reports their last ones received\n")
+                self.done = True
+
+        def missing_final_diagnostics(self) -> list[str]:
+            """Nodes whose diagnostics stamped at the run's end have not arrived yet."""
+            from ipmc_fin_ros.sim.lockstep import last_diagnostics_stamp
+
+            clock = next(p for p in self.plan.procs if p.executable == "sim_clock")
+            step_ns = int(round(float(clock.params.get("step_period", self.args.step)) * 1e9))
+            final_ns = int(round(self.sim_time * 1e9))
+            due = last_diagnostics_stamp(final_ns, step_ns)
+            stamps = self.observer.summarizer.diagnostic_stamps()
+            missing = []
+            for p in self.plan.procs:
+                # sim_clock names its status "sim_clock: clock" and sends it as it ends
+                prefix, want = ((f"{p.name}: ", final_ns) if p.executable == "sim_clock"
+                                else (f"{p.fqn}: ", due))
+                if not any(n.startswith(prefix) and t >= want for n, t in stamps.items()):
+                    missing.append(p.fqn)
+            return missing
 
         def _clock_proc(self) -> Any:
             return next((p for label, p, _ in self.children if label == "/sim_clock"), None)
@@ -660,6 +707,8 @@ def _supervisor_class() -> Any:
             summary["events"] = _event_results(summary.get("diagnostics", {}), self.args)
             if self.failure:
                 summary["failure"] = self.failure
+            if self.diagnostics_incomplete:
+                summary["diagnostics_incomplete"] = self.diagnostics_incomplete
             if why != "finished":
                 summary["signal"] = why
             return summary

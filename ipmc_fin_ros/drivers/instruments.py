@@ -29,6 +29,8 @@ from typing import Any
 
 import yaml
 
+from ipmc_fin_ros import yamlio
+
 from ..config_paths import candidate_config_dirs
 from ..errors import ConfigError
 
@@ -360,7 +362,7 @@ def load_command_set(name_or_path: str | Path) -> CommandSet:
     if not path.is_file():
         raise ConfigError("model", f"no such instrument file {str(path)!r}")
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yamlio.safe_load(path.read_text())
     except yaml.YAMLError as exc:
         raise ConfigError("model", f"{path}: invalid YAML: {exc}") from None
     if not isinstance(data, dict):

@@ -47,6 +47,7 @@ from typing import Any
 
 import yaml
 
+from ipmc_fin_ros import yamlio
 from ipmc_fin_ros.config_paths import config_file
 from ipmc_fin_ros.errors import ConfigError
 
@@ -301,7 +302,7 @@ def load_mission_file(path: str | Path) -> MissionSpec:
     except OSError as exc:
         raise ConfigError("mission", f"cannot read {p}: {exc.strerror}") from None
     try:
-        data = yaml.safe_load(text)
+        data = yamlio.safe_load(text)
     except yaml.YAMLError as exc:
         raise ConfigError("mission", f"{p} is not valid YAML: {exc}") from None
     return mission_from_mapping(data, source=str(p), name=p.stem)

@@ -386,8 +386,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run_cli(args: argparse.Namespace) -> dict[str, Any]:
-    import yaml
-
+    from ipmc_fin_ros import yamlio
     from ipmc_fin_ros.guidance.core import GuidanceCore
     from ipmc_fin_ros.guidance.summary import (
         final_yaw_rate_rad_s,
@@ -403,7 +402,7 @@ def _run_cli(args: argparse.Namespace) -> dict[str, Any]:
         key, sep, val = item.partition("=")
         if not sep:
             raise ConfigError("--set", f"expected PARAM=VALUE, got {item!r}")
-        params[key] = yaml.safe_load(val)
+        params[key] = yamlio.safe_load(val)
     vp = load_vehicle_params(args.vehicle or None)
     if args.current or args.current_walk:
         vel = _pair(args.current, "--current") if args.current else (0.0, 0.0)

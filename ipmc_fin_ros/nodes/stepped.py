@@ -39,7 +39,7 @@ from ipmc_fin_ros.nodes.convert import (
 )
 from ipmc_fin_ros.nodes.local import active_bus
 from ipmc_fin_ros.nodes.qos import BATCH_HISTORY, COMMAND_QOS, DATA_QOS, graph_qos
-from ipmc_fin_ros.sim.lockstep import InputChannel, StepSynchronizer
+from ipmc_fin_ros.sim.lockstep import InputChannel, StepSynchronizer, diagnostics_due
 
 STEADY = ClockType.STEADY_TIME
 
@@ -295,7 +295,8 @@ class StepHost:
                 self._done_pub.publish(StepDone(header=header(stamp), node=self.fqn,
                                                 kind=StepDone.DONE, step=self.step_index))
             # diagnostics once per second of the node's time (simulated or wall)
-            if self._last_diag_sim is None or stamp - self._last_diag_sim >= 1_000_000_000 - 1:
+            if diagnostics_due(stamp, self._last_diag_sim):
+                self._last_diag_sim = stamp
                 self.publish_diagnostics(stamp)
 
     def publish_outputs(self, stamp_ns: int, outputs: Mapping[str, Any]) -> None:
@@ -321,7 +322,6 @@ class StepHost:
     # -- diagnostics and input watching -----------------------------------------------------------
     def publish_diagnostics(self, stamp_ns: int) -> None:
         """Publish the core's statuses on ``/diagnostics`` now."""
-        self._last_diag_sim = stamp_ns
         self._last_diag_wall = time.monotonic()
         statuses = [diagnostic_msg(d, self.fqn, self.hardware_id)
                     for d in self._diagnostics(stamp_ns)]

@@ -18,6 +18,7 @@ from typing import Any
 
 import yaml
 
+from ipmc_fin_ros import yamlio
 from ipmc_fin_ros.config_paths import config_dir
 from ipmc_fin_ros.errors import ConfigError
 
@@ -483,7 +484,7 @@ def available_designs() -> list[str]:
 def _read_yaml(path: Path, field_name: str) -> dict[str, Any]:
     try:
         with open(path, encoding="utf-8") as fh:
-            data = yaml.safe_load(fh)
+            data = yamlio.safe_load(fh)
     except FileNotFoundError:
         raise ConfigError(field_name, f"file not found: {path}") from None
     except yaml.YAMLError as exc:

@@ -7,6 +7,8 @@ from typing import Any
 
 import yaml
 
+from ipmc_fin_ros import yamlio
+
 BAG_VERSION = 9
 # rmw's RMW_DURATION_INFINITE, as rosbag2 writes it
 INFINITE_NS = 9223372036 * 1_000_000_000 + 854775807
@@ -93,7 +95,7 @@ class TopicInfo:
 
 
 def _qos_list(qos_yaml: str) -> list[Any]:
-    return list(yaml.safe_load(qos_yaml) or []) if qos_yaml else []
+    return list(yamlio.safe_load(qos_yaml) or []) if qos_yaml else []
 
 
 def bag_metadata(

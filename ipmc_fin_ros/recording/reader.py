@@ -19,6 +19,8 @@ from typing import Any, NamedTuple
 
 import yaml
 
+from ipmc_fin_ros import yamlio
+
 from ..errors import ConfigError
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -167,7 +169,7 @@ def resolve_bag_path(path: str | Path) -> Path:
         meta = p / "metadata.yaml"
         if meta.is_file():
             try:
-                doc = yaml.safe_load(meta.read_text(encoding="utf-8"))
+                doc = yamlio.safe_load(meta.read_text(encoding="utf-8"))
                 files = doc["rosbag2_bagfile_information"]["relative_file_paths"]
                 if files and (p / files[0]).is_file():
                     return p / files[0]

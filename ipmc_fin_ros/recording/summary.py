@@ -318,6 +318,7 @@ class RunSummarizer:
         self._wrenches: dict[tuple[str, str], _Columns] = {}
         self._odom: dict[str, _Columns] = {}
         self._diag: dict[str, dict[str, Any]] = {}
+        self._diag_stamp: dict[str, int] = {}
         self._topics: dict[str, _TopicStats] = {}
         self._clock: float | None = None
         self._kinds: dict[tuple[str, str, bool], tuple[str, str, str] | None] = {}
@@ -448,7 +449,7 @@ class RunSummarizer:
                 self._odom[ns] = _Columns(("t",) + ODOM_FIELDS)
             self._odom[ns].add(row)
         else:
-            self._add_diagnostics(fields.get("status") or [])
+            self._add_diagnostics(fields.get("status") or [], stamp_ns)
 
     def feed_arrays(self, topic: str, t: np.ndarray | None, columns: Mapping[str, Any], *,
                     type_name: str = "", time_base: str = "header.stamp",
@@ -512,7 +513,7 @@ class RunSummarizer:
             store[key] = _Columns(names)
         return store[key]
 
-    def _add_diagnostics(self, statuses: Iterable[Any]) -> None:
+    def _add_diagnostics(self, statuses: Iterable[Any], stamp_ns: int | None = None) -> None:
         for st in statuses:
             get = st.get if isinstance(st, Mapping) else (lambda k, d=None, s=st: getattr(s, k, d))
             name = str(get("name", ""))
@@ -524,6 +525,12 @@ class RunSummarizer:
             # only the last status's values are reported: read them when the summary is made
             rec.update(level=level, message=message, values=get("values", None) or [],
                        count=rec["count"] + 1)
+            if stamp_ns is not None:
+                self._diag_stamp[name] = stamp_ns
+
+    def diagnostic_stamps(self) -> dict[str, int]:
+        """Status name -> ``header.stamp`` [ns] of its last array fed (the arrays stamped)."""
+        return dict(self._diag_stamp)
 
     # -- results --------------------------------------------------------------------------
     def summary(self) -> dict[str, Any]:

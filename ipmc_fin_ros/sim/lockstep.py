@@ -21,6 +21,46 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
+#: Stepped nodes publish their diagnostics once per ``DIAGNOSTICS_PERIOD_NS`` of their time.
+DIAGNOSTICS_PERIOD_NS = 1_000_000_000
+
+
+def diagnostics_due(stamp_ns: int, last_ns: int | None) -> bool:
+    """Whether a step stamped ``stamp_ns`` publishes the periodic diagnostics.
+
+    The first step does, then the first one a period (less 1 ns) after the last that did. Only
+    these steps count (a node's wall-clock fallback does not shift them), so the stamps of a
+    lockstep run's diagnostics follow from its ticks alone: see :func:`last_diagnostics_stamp`.
+
+    Parameters
+    ----------
+    stamp_ns : int
+        The step [ns].
+    last_ns : int or None
+        The last step that published them [ns] (None: none yet).
+    """
+    return last_ns is None or stamp_ns - last_ns >= DIAGNOSTICS_PERIOD_NS - 1
+
+
+def last_diagnostics_stamp(final_ns: int, step_ns: int) -> int:
+    """Stamp [ns] of the last periodic diagnostics of a node stepped on every tick to ``final_ns``.
+
+    Ticks are ``k * step_ns`` from 0.
+
+    Examples
+    --------
+    >>> last_diagnostics_stamp(150_000_000_000, 100_000_000)
+    150000000000
+    >>> last_diagnostics_stamp(2_950_000_000, 300_000_000)  # diagnostics at 0, 1.2, 2.4 s
+    2400000000
+    """
+    last = 0
+    while True:
+        nxt = -(-(last + DIAGNOSTICS_PERIOD_NS - 1) // step_ns) * step_ns
+        if nxt > final_ns:
+            return last
+        last = nxt
+
 
 @dataclass
 class InputChannel:

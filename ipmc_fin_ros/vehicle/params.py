@@ -18,6 +18,7 @@ from typing import Any
 
 import yaml
 
+from ipmc_fin_ros import yamlio
 from ipmc_fin_ros.config_paths import config_file
 from ipmc_fin_ros.errors import ConfigError
 from ipmc_fin_ros.vehicle.drag import FlowDrag
@@ -399,7 +400,7 @@ def load_vehicle_params(path: str | Path | None = None) -> VehicleParams:
     """
     p = Path(path) if path is not None else default_vehicle_yaml()
     try:
-        data = yaml.safe_load(p.read_text())
+        data = yamlio.safe_load(p.read_text())
     except OSError as exc:
         raise ConfigError("vehicle", f"cannot read {p}: {exc.strerror}") from None
     except yaml.YAMLError as exc:

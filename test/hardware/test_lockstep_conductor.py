@@ -111,9 +111,13 @@ def test_lockstep_pause_is_no_fault_and_a_dead_conductor_is(new_domain_env, tmp_
         # 1. a held tick, shorter than stall_timeout: the clock pauses, nothing else happens
         ticks = part.ticks
         mark = len(emu.log)
-        peak = emu.channel(1).output_peak
         t0 = time.monotonic()
         part.hold = True
+        # the tick this participant holds is the last one: the drive still steps it (and the
+        # amplitude may still be ramping then); from 0.5 s after it the output must not change
+        wait_for(lambda: part.held, 5.0, "the held tick", tuple(procs))
+        wait_for(lambda: time.monotonic() > part.last_tick_wall + 0.5, 5.0, "the held step")
+        peak = emu.channel(1).output_peak
         # (the drive's diagnostics come from its wall-clock fallback while the clock pauses:
         # once its last ones are 0.9 s old, checked every second, so within 1.9 s)
         level, msg, values = wait_for(lambda: peer.diag("fin_drive: resonance controller",

@@ -3,7 +3,14 @@
 import itertools
 import random
 
-from ipmc_fin_ros.sim.lockstep import InputChannel, StepSynchronizer
+import pytest
+
+from ipmc_fin_ros.sim.lockstep import (
+    InputChannel,
+    StepSynchronizer,
+    diagnostics_due,
+    last_diagnostics_stamp,
+)
 
 MS = 1_000_000
 
@@ -181,3 +188,17 @@ def test_batch_steps_do_not_depend_on_how_the_bursts_interleave_with_ticks():
             ref = got
         assert got == ref
     assert [len(s[2]["s"]) for s in ref] == [0, 1] + [n] * 6
+
+
+# -- the periodic diagnostics' stamps -----------------------------------------------------------
+@pytest.mark.parametrize("step_ns", [10_000_000, 70_000_000, 100_000_000, 300_000_000,
+                                     1_000_000_000])
+@pytest.mark.parametrize("final_ns", [0, 950_000_000, 3_000_000_000, 12_345_000_000])
+def test_last_diagnostics_stamp_is_where_a_stepped_node_last_publishes(step_ns, final_ns):
+    last = None
+    for k in range(final_ns // step_ns + 1):       # a node stepped on every tick to final_ns
+        if diagnostics_due(k * step_ns, last):
+            last = k * step_ns
+    assert last == last_diagnostics_stamp(final_ns, step_ns)
+    # and it is less than a period (plus a tick) before the end
+    assert final_ns - last < 1_000_000_000 + step_ns
