@@ -5,7 +5,9 @@ each tick. Before sim_clock's ``observer_lag``, four CPU-bound processes beside 
 run made the monitor fall more than its readers' history (1000 messages) behind: it lost up to
 40 % of the FinState samples, so the digest differed from the in-process run's while the
 trajectory (recorded) was the same. Now the clock runs at most ``observer_lag`` ticks ahead of
-the monitor's acknowledgements.
+the monitor's acknowledgements. At the clock's end the summary also waits for every node's
+diagnostics of the last second, still in flight then (a starved monitor had reported the
+guidance's state of a second earlier).
 """
 
 from __future__ import annotations
@@ -45,3 +47,9 @@ def test_a_starved_monitor_loses_no_sample_and_the_digest_is_the_in_process_one(
         assert dds["topics"][topic]["messages"] == alone["topics"][topic]["messages"], topic
     assert dds["topic_digests"] == alone["topic_digests"]
     assert dds["digest"] == alone["digest"]
+    # and the state at the end: every node's last diagnostics arrived before the summary (the
+    # core's values are the in-process ones; the DDS node adds its host's)
+    assert "diagnostics_incomplete" not in dds
+    for name, st in alone["diagnostics"].items():
+        got = dds["diagnostics"][name]["values"]
+        assert {k: got.get(k) for k in st["values"]} == st["values"], name
