@@ -14,8 +14,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from ipmc_fin_ros import yamlio
 from ipmc_fin_ros.errors import ConfigError
 
@@ -183,7 +181,7 @@ def load_ros_params_file(path: str | Path) -> dict[str, dict[str, Any]]:
         raise ConfigError("params", f"no such parameter file: {p}")
     try:
         data = yamlio.safe_load(p.read_text(encoding="utf-8")) or {}
-    except yaml.YAMLError as exc:
+    except yamlio.YAMLError as exc:
         raise ConfigError("params", f"{p} is not valid YAML: {exc}") from None
     if not isinstance(data, dict):
         raise ConfigError("params", f"{p}: expected a mapping of node names")

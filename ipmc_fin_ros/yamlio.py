@@ -13,6 +13,8 @@ import yaml
 
 #: PyYAML's safe loader on libyaml's parser when available (the pure-Python one otherwise).
 SafeLoader: type = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+#: What :func:`safe_load` raises on a document that is not valid YAML (either parser).
+YAMLError = yaml.YAMLError
 
 
 def safe_load(stream: str | bytes | IO[str] | IO[bytes]) -> Any:

@@ -31,6 +31,7 @@ from ipmc_fin_ros.sim.observer import RunObserver
 #: by default, must be larger).
 ACK_EVERY = 5
 
+
 class Monitor(Node):
     """Watches the graph for ``fin_sim`` (see the module docstring).
 

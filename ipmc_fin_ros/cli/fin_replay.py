@@ -38,8 +38,6 @@ import sys
 import time
 from typing import Any
 
-import yaml
-
 from ipmc_fin_ros import yamlio
 from ipmc_fin_ros.errors import ConfigError
 from ipmc_fin_ros.recording.reader import ChannelInfo, McapBag
@@ -53,7 +51,7 @@ def _qos_from_channel(ch: ChannelInfo) -> Any:
     text = ch.metadata.get("offered_qos_profiles", "")
     try:
         profiles = yamlio.safe_load(text) if text else None
-    except yaml.YAMLError:
+    except yamlio.YAMLError:
         profiles = None
     if isinstance(profiles, list) and profiles and isinstance(profiles[0], dict):
         rel = str(profiles[0].get("reliability", "reliable")).lower()

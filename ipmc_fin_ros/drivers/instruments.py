@@ -27,8 +27,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from ipmc_fin_ros import yamlio
 
 from ..config_paths import candidate_config_dirs
@@ -363,7 +361,7 @@ def load_command_set(name_or_path: str | Path) -> CommandSet:
         raise ConfigError("model", f"no such instrument file {str(path)!r}")
     try:
         data = yamlio.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
+    except yamlio.YAMLError as exc:
         raise ConfigError("model", f"{path}: invalid YAML: {exc}") from None
     if not isinstance(data, dict):
         raise ConfigError("model", f"{path}: top level must be a mapping")

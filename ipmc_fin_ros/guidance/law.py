@@ -48,8 +48,6 @@ class LawOutput:
         ``heading``, ``leg``, ``approach``, ``hold``, ``coast`` or ``stopped``.
     enable : bool
         Fins on (``stopped``: off).
-    coast : bool
-        Both fins at the floor, no control (the loops do not integrate).
     target : tuple or None
         The point steered to, ``(x, y)`` in ``odom`` [m].
     cross_track : float
@@ -62,7 +60,6 @@ class LawOutput:
     speed: float
     mode: str
     enable: bool = True
-    coast: bool = False
     target: tuple[float, float] | None = None
     cross_track: float = NAN
     distance: float = NAN
@@ -213,7 +210,7 @@ class StationKeeper:
             # current the swim's direction sets the sideways drift (a setpoint of 0 with the
             # heading frozen held the body beside the point, drifting sideways for ever)
             return LawOutput(heading=psi, speed=max(ahead / self.time_constant, -self.speed),
-                             mode="coast", coast=True, target=self.point, cross_track=e,
+                             mode="coast", target=self.point, cross_track=e,
                              distance=d)
         return LawOutput(heading=psi, speed=min(self.speed, ahead / self.time_constant),
                          mode="hold", target=self.point, cross_track=e, distance=d)

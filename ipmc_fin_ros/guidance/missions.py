@@ -45,8 +45,6 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from ipmc_fin_ros import yamlio
 from ipmc_fin_ros.config_paths import config_file
 from ipmc_fin_ros.errors import ConfigError
@@ -303,7 +301,7 @@ def load_mission_file(path: str | Path) -> MissionSpec:
         raise ConfigError("mission", f"cannot read {p}: {exc.strerror}") from None
     try:
         data = yamlio.safe_load(text)
-    except yaml.YAMLError as exc:
+    except yamlio.YAMLError as exc:
         raise ConfigError("mission", f"{p} is not valid YAML: {exc}") from None
     return mission_from_mapping(data, source=str(p), name=p.stem)
 

@@ -538,25 +538,34 @@ class GuidanceModel:
             nodes = [(float(u), self._max_rate_at(float(u)))
                      for u in us[us <= 1.5 * max(u_top, 1e-4)]]
             table = [nodes[0]]
+            known: dict[float, float] = {}   # a halved interval's quarter point is its half's mid
             for (u0, r0), (u1, r1) in zip(nodes[:-1], nodes[1:]):
-                table.extend(self._refine(u0, r0, u1, r1)[1:])
+                table.extend(self._refine(u0, r0, u1, r1, known)[1:])
             self._rates["u"] = np.array([u for u, _ in table])
             self._rates["r"] = np.array([r for _, r in table])
         return self._rates["u"], self._rates["r"]
 
-    def _refine(self, u0: float, r0: float, u1: float, r1: float
+    def _refine(self, u0: float, r0: float, u1: float, r1: float, known: dict[float, float]
                 ) -> list[tuple[float, float]]:
-        """``[(u0, r0), ..., (u1, r1)]`` with midpoints inserted where interpolation errs."""
+        """``[(u0, r0), ..., (u1, r1)]`` with midpoints inserted where interpolation errs.
+
+        ``known`` holds the rates already computed (speed -> rate), shared by the recursion.
+        """
         if u1 - u0 <= RATE_TABLE_RESOLUTION * max(u1, 1e-6):
             return [(u0, r0), (u1, r1)]
         # the midpoint and the quarter points (a curve with an inflection can pass the midpoint)
         pts = [(u0 + f * (u1 - u0), f) for f in (0.25, 0.5, 0.75)]
-        rs = [self._max_rate_at(u) for u, _ in pts]
+        rs = []
+        for u, _ in pts:
+            if u not in known:
+                known[u] = self._max_rate_at(u)
+            rs.append(known[u])
         um, rm = pts[1][0], rs[1]
         if all(abs(r - (r0 + f * (r1 - r0))) <= RATE_TABLE_TOLERANCE * max(abs(r), 1e-9)
                for (_, f), r in zip(pts, rs)):
             return [(u0, r0), (um, rm), (u1, r1)]
-        return self._refine(u0, r0, um, rm)[:-1] + self._refine(um, rm, u1, r1)
+        return (self._refine(u0, r0, um, rm, known)[:-1]
+                + self._refine(um, rm, u1, r1, known))
 
     def _max_rate_at(self, u: float) -> float:
         auth = self.yaw_authority(u)

@@ -50,8 +50,6 @@ from ipmc_fin_ros.sim.conductor import ClockConductor, ParamEvent
 #: Exit code when another graph's clock is found on the domain.
 EXIT_CLASH = 3
 
-
-
 EVENT_RESEND = 1.0            # resend an unanswered event's set_parameters after [s] (wall)
 EVENT_ANSWER_TIMEOUT = 10.0   # give an event up, refused, when unanswered this long [s] (wall)
 
@@ -75,6 +73,7 @@ class _EventCall:
         for fut in self.futures:
             if not fut.done():
                 self.client.remove_pending_request(fut)
+
 
 class SimClock(Node):
     """The simulated clock and lockstep conductor (see the module docstring)."""

@@ -16,8 +16,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from ipmc_fin_ros import yamlio
 from ipmc_fin_ros.config_paths import config_dir
 from ipmc_fin_ros.errors import ConfigError
@@ -487,7 +485,7 @@ def _read_yaml(path: Path, field_name: str) -> dict[str, Any]:
             data = yamlio.safe_load(fh)
     except FileNotFoundError:
         raise ConfigError(field_name, f"file not found: {path}") from None
-    except yaml.YAMLError as exc:
+    except yamlio.YAMLError as exc:
         raise ConfigError(field_name, f"invalid YAML in {path}: {exc}") from None
     if not isinstance(data, dict):
         raise ConfigError(field_name, f"{path} must contain a mapping")

@@ -17,8 +17,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
 
-import yaml
-
 from ipmc_fin_ros import yamlio
 
 from ..errors import ConfigError
@@ -173,7 +171,7 @@ def resolve_bag_path(path: str | Path) -> Path:
                 files = doc["rosbag2_bagfile_information"]["relative_file_paths"]
                 if files and (p / files[0]).is_file():
                     return p / files[0]
-            except (yaml.YAMLError, KeyError, TypeError):
+            except (yamlio.YAMLError, KeyError, TypeError):
                 pass
         found = sorted(p.glob("*.mcap"))
         if not found:

@@ -16,8 +16,6 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from ipmc_fin_ros import yamlio
 from ipmc_fin_ros.config_paths import config_file
 from ipmc_fin_ros.errors import ConfigError
@@ -403,7 +401,7 @@ def load_vehicle_params(path: str | Path | None = None) -> VehicleParams:
         data = yamlio.safe_load(p.read_text())
     except OSError as exc:
         raise ConfigError("vehicle", f"cannot read {p}: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
+    except yamlio.YAMLError as exc:
         raise ConfigError("vehicle", f"{p} is not valid YAML: {exc}") from None
     if not isinstance(data, Mapping):
         raise ConfigError("vehicle", f"{p} must contain a mapping")
