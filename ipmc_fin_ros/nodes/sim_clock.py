@@ -239,8 +239,8 @@ class SimClock(Node):
         names = sorted({f"{i.node_namespace.rstrip('/')}/{i.node_name}"
                         for i in self.get_publishers_info_by_topic("/clock")})
         self.clash = (f"another /clock publisher on ROS_DOMAIN_ID "
-                      f"{self.get_domain_id()}: {n} publishers ({', '.join(names)}); a second "
-                      "graph is running here - use another ROS_DOMAIN_ID")
+                      f"{self.context.get_domain_id()}: {n} publishers ({', '.join(names)}); "
+                      "a second graph is running here - use another ROS_DOMAIN_ID")
         self.get_logger().error(self.clash)
         self.exit_code = EXIT_CLASH
         self.finished = True

@@ -146,3 +146,33 @@ def test_two_runs_started_at_once_both_end_and_one_runs(new_domain_env):
     refused = next(r for r in results if r[0] == 3)
     assert json.loads(ran[1].strip().splitlines()[-1])["sim_time_s"] == pytest.approx(10.0)
     assert "another graph is running" in _one_line(refused[2])
+
+
+def test_two_clocks_on_one_domain_the_clash_is_refused_in_one_line(new_domain_env, tmp_path):
+    """Two ``sim_clock`` waiting for their participants see each other's ``/clock``: each that
+    notices refuses with exit 3 and its reason (naming the domain), no traceback."""
+    env = new_domain_env()
+    code = "import sys; from ipmc_fin_ros.nodes.sim_clock import main; sys.exit(main())"
+    logs = [tmp_path / f"clock{i}.log" for i in range(2)]
+    procs = []
+    for path in logs:
+        with open(path, "wb") as log:
+            procs.append(subprocess.Popen([sys.executable, "-c", code, "--ros-args", "-p",
+                                           "participants:=['/someone']"], env=env,
+                                          cwd=str(REPO), stdout=log, stderr=subprocess.STDOUT))
+    try:
+        end = time.monotonic() + 90
+        while all(p.poll() is None for p in procs) and time.monotonic() < end:
+            time.sleep(0.1)
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.terminate()
+            p.wait(timeout=20)
+    ended = [(p.returncode, path.read_text()) for p, path in zip(procs, logs)
+             if p.returncode != -15]
+    assert ended, "neither clock noticed the other"
+    for rc, text in ended:
+        assert "Traceback" not in text, text[-3000:]
+        assert rc == 3, text[-3000:]
+        assert f"another /clock publisher on ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}" in text
